@@ -1,0 +1,83 @@
+//! `eots`: line-of-sight stabilization toolkit for drone-mounted EOTS gimbals.
+//!
+//! Run `eots demo` for the main job on the embedded paper profile, `eots --help` for the rest.
+//! Every failure ends with one line on stderr, `eots: error: …`, and exit code 2.
+
+mod args;
+mod demo_cmd;
+mod info_cmd;
+mod paper_cmd;
+mod plot;
+mod progress;
+mod standardize_cmd;
+mod synth_cmd;
+mod table;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "eots",
+    version,
+    about = "Line-of-sight stabilization toolkit for drone EOTS gimbals: standardize flight disturbance, synthesize it (paper §2.1-2.2)",
+    propagate_version = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Main job, no input needed: a flight-like disturbance from the embedded paper profile is
+    /// written as an MCAP bag, read back, standardized and re-synthesized (Eq. 3).
+    Demo(demo_cmd::DemoArgs),
+    /// Standardize flight logs into a disturbance profile (PSD, 3/4-rule bands, Eqs. 1-2).
+    Standardize(standardize_cmd::StandardizeArgs),
+    /// Synthesize a disturbance signal from a profile (Eq. 3 sines or random-phase).
+    Synth(synth_cmd::SynthArgs),
+    /// List the topics of a bag (MCAP, rosbag2 directory or sqlite3), like `ros2 bag info`.
+    Info(info_cmd::InfoArgs),
+    /// Print the paper profile (Tables 1-2) as YAML.
+    PaperProfile(paper_cmd::PaperArgs),
+}
+
+fn main() {
+    // A corrupt file may make a third-party parser panic; eots_io turns that into an error,
+    // and this keeps the panic text off stderr so the error stays one line.
+    eots_io::silence_parser_panics();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(), // --help, --version: stdout, exit 0
+        Err(e) => {
+            // clap's message spans lines (what is wrong, then usage and tips): keep the part
+            // before the usage, on one line.
+            let text = e.render().to_string();
+            let what: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+                .filter(|l| !l.is_empty())
+                .collect();
+            let what = what.join(" ");
+            eprintln!(
+                "eots: error: {} (see eots --help)",
+                what.trim_start_matches("error: ")
+            );
+            std::process::exit(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Demo(a) => demo_cmd::run(&a),
+        Command::Standardize(a) => standardize_cmd::run(&a),
+        Command::Synth(a) => synth_cmd::run(&a),
+        Command::Info(a) => info_cmd::run(&a),
+        Command::PaperProfile(a) => paper_cmd::run(&a),
+    };
+    if let Err(e) = result {
+        // One line, whatever the error chain holds.
+        let line = format!("{e:#}").replace(['\n', '\r'], " ");
+        eprintln!("eots: error: {line}");
+        std::process::exit(2);
+    }
+}

@@ -1,0 +1,211 @@
+//! PNG figures people can read: time series (paper Figures 2-3) beside the PSD with the band
+//! steps on log-log axes (Figure 4), one row per body axis.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Result, anyhow};
+use eots_core::profile::BandPower;
+use eots_core::psd::Psd;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+/// DejaVu Sans (Bitstream Vera license, see assets/), embedded so that plotting needs no
+/// system fonts.
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+const FAMILY: &str = "sans-serif";
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The embedded font is a valid TTF; if it were not, text would be missing, not wrong.
+        let _ = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT);
+    });
+}
+
+/// A signal to draw in a time-series panel.
+pub struct Trace<'a> {
+    pub label: &'a str,
+    pub samples: &'a [f64],
+    pub sample_rate_hz: f64,
+    pub color: RGBColor,
+}
+
+/// A PSD curve to draw in a spectrum panel.
+pub struct Spectrum<'a> {
+    pub label: &'a str,
+    pub psd: &'a Psd,
+    pub color: RGBColor,
+}
+
+/// One body axis: its row of the figure.
+pub struct AxisRow<'a> {
+    pub axis: &'a str,
+    pub traces: Vec<Trace<'a>>,
+    pub spectra: Vec<Spectrum<'a>>,
+    /// The profile's band steps (averaged power per band).
+    pub bands: &'a [BandPower],
+}
+
+pub const RAW: RGBColor = RGBColor(31, 119, 180);
+pub const STANDARDIZED: RGBColor = RGBColor(255, 127, 14);
+pub const STEPS: RGBColor = RGBColor(214, 39, 40);
+pub const GREY: RGBColor = RGBColor(140, 140, 140);
+
+fn draw_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
+    move |e| anyhow!("{}: cannot draw plot: {e}", path.display())
+}
+
+/// Draw the figure to `path` (PNG).
+pub fn draw_figure(path: &Path, title: &str, rows: &[AxisRow]) -> Result<()> {
+    register_font();
+    let err = draw_err(path);
+    // One time-series panel per trace (side by side, same scale, as the paper's Figures 2
+    // and 3), then the spectrum.
+    let traces = rows
+        .iter()
+        .map(|r| r.traces.len())
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let cols = traces + 1;
+    let height = 360 * rows.len() as u32 + 60;
+    let root = BitMapBackend::new(path, (800 * cols as u32, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let root = root.titled(title, (FAMILY, 26)).map_err(&err)?;
+    let cells = root.split_evenly((rows.len(), cols));
+    for (row, panels) in rows.iter().zip(cells.chunks(cols)) {
+        let peak = row
+            .traces
+            .iter()
+            .flat_map(|t| t.samples.iter())
+            .fold(0.0f64, |a, v| a.max(v.abs()))
+            .max(1e-9);
+        for (trace, area) in row.traces.iter().zip(panels) {
+            draw_time(area, row.axis, trace, peak).map_err(&err)?;
+        }
+        draw_spectrum(&panels[cols - 1], row).map_err(&err)?;
+    }
+    root.present().map_err(&err)?;
+    Ok(())
+}
+
+/// Min/max envelope in at most `columns` columns, so a long record draws as its outline.
+fn envelope(samples: &[f64], rate_hz: f64, columns: usize) -> Vec<(f64, f64)> {
+    let per = samples.len().div_ceil(columns.max(1)).max(1);
+    let mut out = Vec::with_capacity(2 * columns);
+    for (c, chunk) in samples.chunks(per).enumerate() {
+        let t = (c * per) as f64 / rate_hz;
+        let (lo, hi) = chunk
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        out.push((t, lo));
+        out.push((t, hi));
+    }
+    out
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+fn draw_time(
+    area: &Area,
+    axis: &str,
+    trace: &Trace,
+    peak: f64,
+) -> Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>> {
+    let duration = (trace.samples.len() as f64 / trace.sample_rate_hz).max(1e-3);
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            format!("{axis} angular rate: {}", trace.label),
+            (FAMILY, 18),
+        )
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..duration, -peak * 1.05..peak * 1.05)?;
+    chart
+        .configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("rate [rad/s]")
+        .label_style((FAMILY, 13))
+        .draw()?;
+    chart.draw_series(LineSeries::new(
+        envelope(trace.samples, trace.sample_rate_hz, 1500),
+        trace.color,
+    ))?;
+    Ok(())
+}
+
+fn draw_spectrum(
+    area: &Area,
+    row: &AxisRow,
+) -> Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>> {
+    let fmax = row.bands.last().map_or(100.0, |b| b.selected_hz);
+    let fmin = row
+        .bands
+        .iter()
+        .find(|b| b.lower_hz > 0.0)
+        .map_or(fmax / 1000.0, |b| b.lower_hz / 2.0);
+    let mut values: Vec<f64> = row.bands.iter().map(|b| b.averaged_power).collect();
+    for s in &row.spectra {
+        values.extend(
+            s.psd
+                .density
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| (fmin..=fmax).contains(&s.psd.frequency_hz(*k)))
+                .map(|(_, v)| *v),
+        );
+    }
+    let top = values.iter().cloned().fold(0.0f64, f64::max).max(1e-30) * 3.0;
+    let floor_wanted = values
+        .iter()
+        .cloned()
+        .filter(|v| *v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let bottom = floor_wanted.max(top * 1e-9).min(top / 10.0) / 3.0;
+    let mut chart = ChartBuilder::on(area)
+        .caption(format!("{} PSD and band steps", row.axis), (FAMILY, 18))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(72)
+        .build_cartesian_2d((fmin..fmax).log_scale(), (bottom..top).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency [Hz]")
+        .y_desc("PSD [(rad/s)²/Hz]")
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FAMILY, 13))
+        .draw()?;
+    for s in &row.spectra {
+        let color = s.color;
+        let points: Vec<(f64, f64)> = (1..s.psd.density.len())
+            .map(|k| (s.psd.frequency_hz(k), s.psd.density[k].max(bottom)))
+            .filter(|(f, _)| *f >= fmin && *f <= fmax)
+            .collect();
+        chart
+            .draw_series(LineSeries::new(points, color.mix(0.7)))?
+            .label(s.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+    }
+    let mut steps = Vec::with_capacity(2 * row.bands.len());
+    for b in row.bands {
+        let p = b.averaged_power.max(bottom);
+        steps.push((b.lower_hz.max(fmin), p));
+        steps.push((b.selected_hz, p));
+    }
+    chart
+        .draw_series(LineSeries::new(steps, STEPS.stroke_width(3)))?
+        .label("standardized (band averaged power)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], STEPS.stroke_width(3)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .label_font((FAMILY, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}

@@ -1,0 +1,68 @@
+//! Running the `eots` binary from tests.
+
+#![allow(dead_code)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+pub fn eots<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_eots"))
+        .args(args)
+        .output()
+        .expect("run the eots binary")
+}
+
+pub fn json<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> serde_json::Value {
+    let out = eots(args);
+    assert!(
+        out.status.success(),
+        "eots failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+/// Exit code 2, exactly one line on stderr, `eots: error: …` mentioning every `needle`.
+pub fn assert_refused<S: AsRef<std::ffi::OsStr>>(args: &[S], needles: &[&str]) -> String {
+    let out = eots(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "exit code; stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "one line expected, got: {stderr}");
+    assert!(lines[0].starts_with("eots: error: "), "{stderr}");
+    for n in needles {
+        assert!(lines[0].contains(n), "'{n}' missing from: {stderr}");
+    }
+    stderr
+}
+
+pub fn name(p: &Path) -> String {
+    p.file_name().unwrap().to_string_lossy().to_string()
+}
+
+/// A EuRoC-layout CSV of `seconds` at `rate_hz` with a broadband-ish signal; `edit` may alter
+/// (t_ns, gyro) rows before writing.
+pub fn write_csv(
+    path: &Path,
+    rate_hz: f64,
+    seconds: f64,
+    mut edit: impl FnMut(usize, &mut i64, &mut [f64; 3]),
+) {
+    let n = (rate_hz * seconds) as usize;
+    let mut text = String::from(
+        "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1]\n",
+    );
+    for i in 0..n {
+        let t = i as f64 / rate_hz;
+        let mut t_ns = 1_000_000_000 + (t * 1e9).round() as i64;
+        let mut g = [
+            0.1 * (t * 0.7).sin() + 0.02 * (t * 71.0).sin(),
+            0.05 * (t * 1.3).cos() + 0.01 * (t * 230.0).sin(),
+            0.03 + 0.04 * (t * 0.31).sin(),
+        ];
+        edit(i, &mut t_ns, &mut g);
+        text.push_str(&format!("{t_ns},{},{},{}\n", g[0], g[1], g[2]));
+    }
+    std::fs::write(path, text).unwrap();
+}

@@ -1,0 +1,62 @@
+//! The disturbance as CSV, in EuRoC's column layout, so [`crate::read_flight_log`] and any
+//! EuRoC tooling read it back. Rates are printed with Rust's shortest round-trip formatting:
+//! reading the file back gives the same bits.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use eots_core::series::RateSeries;
+
+use crate::WriteError;
+
+const HEADER: &str =
+    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1]\n";
+
+/// Writes `series` as `timestamp [ns], w_x, w_y, w_z [rad/s]` rows under a `#` header.
+///
+/// The file appears at `path` only once complete: it is written beside it and renamed.
+pub fn write_rate_csv(path: &Path, series: &RateSeries) -> Result<(), WriteError> {
+    let n = series.t_ns.len();
+    if series.rate_rad_s.iter().any(|axis| axis.len() != n) {
+        return Err(WriteError::InvalidSeries {
+            path: path.to_path_buf(),
+            what: format!(
+                "{} timestamps but {}/{}/{} rates",
+                n,
+                series.rate_rad_s[0].len(),
+                series.rate_rad_s[1].len(),
+                series.rate_rad_s[2].len()
+            ),
+        });
+    }
+    let partial = partial_path(path);
+    let io = |source| WriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let result = (|| {
+        let mut out = BufWriter::new(File::create(&partial)?);
+        out.write_all(HEADER.as_bytes())?;
+        let [x, y, z] = &series.rate_rad_s;
+        for i in 0..n {
+            // `{:?}` is the shortest string that parses back to the same f64 (with an exponent
+            // for tiny or huge values, where `{}` would print hundreds of digits).
+            writeln!(out, "{},{:?},{:?},{:?}", series.t_ns[i], x[i], y[i], z[i])?;
+        }
+        let file = out.into_inner().map_err(|err| err.into_error())?;
+        file.sync_all()?;
+        std::fs::rename(&partial, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    result.map_err(io)
+}
+
+/// `dir/name.partial` beside `path`: same file system, so the final rename is atomic.
+pub(crate) fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}

@@ -1,0 +1,289 @@
+//! Flight-log input and disturbance output for EOTS line-of-sight stabilization.
+//!
+//! Reading turns whatever the drone or the bench recorded into one [`RateSeries`] of body angular
+//! rate: `sensor_msgs/msg/Imu` from an MCAP file, a rosbag2 bag directory (MCAP or sqlite3
+//! storage, split bags included) or a rosbag2 `.db3` file; `sensor_combined` or
+//! `vehicle_angular_velocity` from a PX4 ULog; or a EuRoC `imu0.csv`. Like rosbag2, storage
+//! readers know files and a thin layer above them picks the topic and the time stamps.
+//! Readers decode faithfully: validating the series (NaN, monotonic time) is `eots-core`'s job.
+//!
+//! Writing produces what ROS 2 tools expect: [`ImuMcapWriter`] writes a rosbag2-compatible MCAP,
+//! [`write_rate_csv`] the EuRoC-style CSV our readers read back.
+//!
+//! ```no_run
+//! use std::path::Path;
+//! use eots_io::{read_flight_log, bag_info, ImuMcapWriter, ReadOptions};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let info = bag_info(Path::new("flight_bag"))?;
+//! for topic in &info.topics {
+//!     println!("{} {} ({} messages)", topic.name, topic.type_name, topic.message_count);
+//! }
+//!
+//! let log = read_flight_log(Path::new("flight_bag"), &ReadOptions::default(), &mut |_, _| {})?;
+//! println!("{} samples of {} from {}", log.series.len(), log.source, log.format);
+//!
+//! let mut out = ImuMcapWriter::new(Path::new("disturbance.mcap"), "/imu", "base_link")?;
+//! for (i, t_ns) in log.series.t_ns.iter().enumerate() {
+//!     let xyz = [0, 1, 2].map(|axis| log.series.rate_rad_s[axis][i]);
+//!     out.write(*t_ns, xyz)?;
+//! }
+//! let written = out.finish()?;
+//! # let _ = written;
+//! # Ok(())
+//! # }
+//! ```
+
+mod csv_writer;
+mod detect;
+mod error;
+mod euroc_csv;
+mod guard;
+mod imu_topic;
+mod mcap_storage;
+mod mcap_writer;
+mod progress;
+mod rosbag2_metadata;
+mod sqlite_storage;
+mod ulog;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use eots_core::series::RateSeries;
+
+pub use csv_writer::write_rate_csv;
+pub use detect::detect_format;
+pub use error::{ReadError, ReadErrorKind, WriteError};
+pub use guard::silence_parser_panics;
+pub use mcap_writer::{ImuMcapWriter, OFFERED_QOS_PROFILES};
+
+/// The kinds of input [`read_flight_log`] understands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputFormat {
+    /// A single `.mcap` file (rosbag2's default storage since Iron).
+    Mcap,
+    /// A rosbag2 bag directory: `metadata.yaml` plus one or more `.mcap` or `.db3` files.
+    Rosbag2Dir,
+    /// A single rosbag2 sqlite3 `.db3` file.
+    Sqlite3,
+    /// EuRoC MAV `imu0.csv`: ns timestamp, gyro x/y/z rad/s, optional accelerometer.
+    EurocCsv,
+    /// PX4 ULog `.ulg`.
+    Ulog,
+}
+
+impl fmt::Display for InputFormat {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            InputFormat::Mcap => "MCAP",
+            InputFormat::Rosbag2Dir => "rosbag2 directory",
+            InputFormat::Sqlite3 => "rosbag2 sqlite3 file",
+            InputFormat::EurocCsv => "EuRoC CSV",
+            InputFormat::Ulog => "PX4 ULog",
+        })
+    }
+}
+
+/// Which PX4 uORB stream holds the angular rate.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub enum UlogTopic {
+    /// `sensor_combined.gyro_rad`: the raw (calibrated, not filtered) gyro, at the IMU rate.
+    #[default]
+    SensorCombined,
+    /// `vehicle_angular_velocity.xyz`: what the rate controller uses, bias-corrected and
+    /// filtered; stamped with `timestamp_sample` when the log has it.
+    VehicleAngularVelocity,
+}
+
+impl UlogTopic {
+    /// The uORB topic name.
+    pub fn topic_name(self) -> &'static str {
+        match self {
+            UlogTopic::SensorCombined => "sensor_combined",
+            UlogTopic::VehicleAngularVelocity => "vehicle_angular_velocity",
+        }
+    }
+}
+
+impl fmt::Display for UlogTopic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            UlogTopic::SensorCombined => "sensor_combined.gyro_rad",
+            UlogTopic::VehicleAngularVelocity => "vehicle_angular_velocity.xyz",
+        })
+    }
+}
+
+/// Which clock stamps the samples of a bag.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub enum StampSource {
+    /// `header.stamp` of each Imu message: when the IMU sampled. If every stamp is zero (a
+    /// publisher that never set it), the log time is used instead and [`FlightLog::notes`] says so.
+    #[default]
+    Header,
+    /// The bag's receive (log) time: when the recorder got the message.
+    Log,
+}
+
+/// How to read a flight log. The default reads the only Imu topic by header stamp, or
+/// `sensor_combined` from a ULog.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Imu topic to read from a bag; needed only when there are several.
+    pub topic: Option<String>,
+    pub ulog_topic: UlogTopic,
+    pub stamp: StampSource,
+}
+
+/// The angular rate read from one flight log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightLog {
+    pub path: PathBuf,
+    pub format: InputFormat,
+    /// The topic or ULog field actually read, e.g. `/imu` or `sensor_combined.gyro_rad`.
+    pub source: String,
+    pub series: RateSeries,
+    /// Things a user should know about how the series was obtained (e.g. a stamp fallback).
+    pub notes: Vec<String>,
+}
+
+/// One topic of a bag, as `ros2 bag info` lists it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct TopicInfo {
+    pub name: String,
+    /// `pkg/msg/Type`; empty when an MCAP channel has no schema.
+    pub type_name: String,
+    pub serialization_format: String,
+    pub message_count: u64,
+}
+
+/// What a bag holds, as `ros2 bag info` shows it. Counts come from reading every message.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct BagInfo {
+    pub path: PathBuf,
+    pub format: InputFormat,
+    /// The storage files read, in order.
+    pub files: Vec<PathBuf>,
+    /// Sorted by name.
+    pub topics: Vec<TopicInfo>,
+    pub message_count: u64,
+    /// Earliest and latest log (receive) time, ns; `None` without messages.
+    pub start_ns: Option<i64>,
+    pub end_ns: Option<i64>,
+}
+
+/// Reads the body angular rate from a flight log of any supported format.
+///
+/// `progress(done, total)` is called now and then with bytes (or messages) done and the total,
+/// 0 when unknown, and once at the end.
+pub fn read_flight_log(
+    path: &Path,
+    opts: &ReadOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<FlightLog, ReadError> {
+    let format = detect_format(path)?;
+    let mut progress = progress::Progress::new(progress);
+    let read = match format {
+        InputFormat::Mcap | InputFormat::Sqlite3 | InputFormat::Rosbag2Dir => {
+            let files = storage_files(path, format)?;
+            imu_topic::read_bag(path, &files, opts, &mut progress)?
+        }
+        InputFormat::EurocCsv => euroc_csv::read(path, &mut progress)?,
+        InputFormat::Ulog => ulog::read(path, opts.ulog_topic, &mut progress)?,
+    };
+    progress.finish();
+    Ok(FlightLog {
+        path: path.to_path_buf(),
+        format,
+        source: read.source,
+        series: read.series,
+        notes: read.notes,
+    })
+}
+
+/// Lists the topics of an MCAP file, a rosbag2 `.db3` file or a rosbag2 bag directory, reading
+/// every message (and so checking every chunk CRC) to count them, like `ros2 bag info`.
+pub fn bag_info(path: &Path) -> Result<BagInfo, ReadError> {
+    let format = detect_format(path)?;
+    if matches!(format, InputFormat::EurocCsv | InputFormat::Ulog) {
+        return Err(ReadError::new(path, ReadErrorKind::NotABag { format }));
+    }
+    let files = storage_files(path, format)?;
+    let mut info = BagInfo {
+        path: path.to_path_buf(),
+        format,
+        files: files.iter().map(|f| f.path.clone()).collect(),
+        topics: Vec::new(),
+        message_count: 0,
+        start_ns: None,
+        end_ns: None,
+    };
+    for file in &files {
+        let part = match file.kind {
+            StorageKind::Mcap => mcap_storage::info(&file.path)?,
+            StorageKind::Sqlite3 => sqlite_storage::info(&file.path)?,
+        };
+        info.message_count += part.message_count;
+        info.start_ns = min_opt(info.start_ns, part.start_ns);
+        info.end_ns = max_opt(info.end_ns, part.end_ns);
+        for topic in part.topics {
+            match info.topics.iter_mut().find(|t| t.name == topic.name) {
+                Some(known) => known.message_count += topic.message_count,
+                None => info.topics.push(topic),
+            }
+        }
+    }
+    info.topics.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(info)
+}
+
+fn min_opt(a: Option<i64>, b: Option<i64>) -> Option<i64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+fn max_opt(a: Option<i64>, b: Option<i64>) -> Option<i64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// A storage file of a bag and the plugin that reads it.
+#[derive(Debug, Clone)]
+pub(crate) struct StorageFile {
+    pub path: PathBuf,
+    pub kind: StorageKind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum StorageKind {
+    Mcap,
+    Sqlite3,
+}
+
+/// The storage files behind a bag path: the file itself, or the files metadata.yaml lists.
+fn storage_files(path: &Path, format: InputFormat) -> Result<Vec<StorageFile>, ReadError> {
+    match format {
+        InputFormat::Mcap => Ok(vec![StorageFile {
+            path: path.to_path_buf(),
+            kind: StorageKind::Mcap,
+        }]),
+        InputFormat::Sqlite3 => Ok(vec![StorageFile {
+            path: path.to_path_buf(),
+            kind: StorageKind::Sqlite3,
+        }]),
+        _ => rosbag2_metadata::storage_files(&detect::bag_dir(path)),
+    }
+}
+
+/// What a reader hands back before it becomes a [`FlightLog`].
+pub(crate) struct ReadSeries {
+    pub source: String,
+    pub series: RateSeries,
+    pub notes: Vec<String>,
+}

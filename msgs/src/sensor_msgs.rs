@@ -1,0 +1,51 @@
+//! `sensor_msgs`: the IMU message.
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry_msgs::{Quaternion, Vector3};
+use crate::std_msgs::Header;
+
+/// `sensor_msgs/msg/Imu`.
+///
+/// Covariances are fixed `[f64; 9]` arrays (row major about x, y, z), as in the `.msg` file: CDR
+/// writes a fixed array without a length prefix, so a `Vec` would encode differently.
+/// `*_covariance[0] = -1` means "this estimate is not provided".
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Imu {
+    pub header: Header,
+    pub orientation: Quaternion,
+    pub orientation_covariance: [f64; 9],
+    pub angular_velocity: Vector3,
+    pub angular_velocity_covariance: [f64; 9],
+    pub linear_acceleration: Vector3,
+    pub linear_acceleration_covariance: [f64; 9],
+}
+
+impl Imu {
+    pub const TYPE_NAME: &'static str = "sensor_msgs/msg/Imu";
+    pub const MSG_DEFINITION: &'static str = include_str!("../definitions/sensor_msgs/msg/Imu.msg");
+    /// RIHS01 type description hash (ROS 2 Iron and later), as in rosbag2's `topic_type_hash`.
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b";
+
+    /// An Imu carrying only an angular rate: orientation and linear acceleration are marked
+    /// unknown (`covariance[0] = -1`), the angular velocity covariance is all zero ("unknown"
+    /// in the `.msg` file's words, but the rate itself is valid).
+    pub fn angular_rate_only(header: Header, xyz_rad_s: [f64; 3]) -> Imu {
+        let mut unknown = [0.0; 9];
+        unknown[0] = -1.0;
+        Imu {
+            header,
+            orientation: Quaternion::default(),
+            orientation_covariance: unknown,
+            angular_velocity: Vector3 {
+                x: xyz_rad_s[0],
+                y: xyz_rad_s[1],
+                z: xyz_rad_s[2],
+            },
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: Vector3::default(),
+            linear_acceleration_covariance: unknown,
+        }
+    }
+}

@@ -1,0 +1,66 @@
+"""Our MCAP output must decode in the Python ROS tooling (mcap-ros2-support, rosbags)."""
+import json
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from conftest import run
+
+
+def synth(eots_bin, out, seed=3):
+    r = run([eots_bin, "synth", "--duration", "2", "--rate", "250", "--seed", seed,
+             "--method", "random-phase", "--out", out, "--json"])
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def test_mcap_is_rosbag2_shaped_and_decodes_with_mcap_ros2(eots_bin, tmp_path):
+    bag = tmp_path / "synth.mcap"
+    report = synth(eots_bin, bag)
+    assert report["samples"] == 500
+    with open(bag, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        (channel,) = summary.channels.values()
+        assert channel.topic == "/imu"
+        assert channel.message_encoding == "cdr"
+        assert "offered_qos_profiles" in channel.metadata
+        schema = summary.schemas[channel.schema_id]
+        assert schema.name == "sensor_msgs/msg/Imu"
+        assert schema.encoding == "ros2msg"
+        assert b"MSG: std_msgs/Header" in schema.data
+        rows = []
+        for _, _, message, ros in reader.iter_decoded_messages():
+            stamp = ros.header.stamp.sec * 10**9 + ros.header.stamp.nanosec
+            assert stamp == message.log_time
+            assert ros.orientation_covariance[0] == -1.0
+            assert ros.header.frame_id == "base_link"
+            rows.append([ros.angular_velocity.x, ros.angular_velocity.y, ros.angular_velocity.z])
+    rows = np.array(rows)
+    assert rows.shape == (500, 3)
+    rms = np.sqrt((rows**2).mean(axis=0))
+    for i, axis in enumerate(["roll", "pitch", "yaw"]):
+        assert abs(rms[i] - report["axes"][axis]["rms_rad_s"]) < 1e-12
+
+
+def test_mcap_decodes_with_rosbags_and_matches_csv_output(eots_bin, tmp_path):
+    bag = tmp_path / "synth.mcap"
+    csv = tmp_path / "synth.csv"
+    synth(eots_bin, bag, seed=9)
+    synth(eots_bin, csv, seed=9)
+    ref = np.loadtxt(csv, delimiter=",", comments="#")
+    with AnyReader([bag]) as reader:
+        (conn,) = [c for c in reader.connections if c.topic == "/imu"]
+        assert conn.msgtype == "sensor_msgs/msg/Imu"
+        got = []
+        for c, t, raw in reader.messages(connections=[conn]):
+            msg = reader.deserialize(raw, c.msgtype)
+            got.append([t, msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z])
+    got = np.array(got)
+    assert got.shape == (500, 4)
+    assert np.array_equal(got[:, 0].astype(np.int64), ref[:, 0].astype(np.int64))
+    # The CSV prints shortest round-trip decimals: the same doubles.
+    assert np.array_equal(got[:, 1:], ref[:, 1:4])

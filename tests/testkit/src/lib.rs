@@ -1,0 +1,54 @@
+//! Test helpers shared by the workspace's crates.
+//!
+//! Real third-party files live in `../shared/data` beside the checkout (or wherever
+//! `EOTS_SHARED_DATA` points). They are not ours to redistribute, so a user's clone may lack
+//! them: tests that need them call [`shared_data`] and skip *loudly* when it returns `None`.
+//! CI sets `EOTS_REQUIRE_SHARED_DATA=1`, which turns a missing folder into a test failure so
+//! that the real-data tests can never be skipped silently there.
+
+use std::path::PathBuf;
+
+/// The workspace root (the folder holding the top-level `Cargo.toml`).
+pub fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .expect("testkit sits two levels under the workspace root")
+}
+
+/// The folder of real third-party test files, if present.
+///
+/// Prints a loud `SKIPPED` line naming the test when absent (visible with `--nocapture` and in
+/// nextest's output), and panics instead when `EOTS_REQUIRE_SHARED_DATA=1`.
+pub fn shared_data(test_name: &str) -> Option<PathBuf> {
+    let dir = std::env::var_os("EOTS_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join("../shared/data"));
+    if dir.join("README.md").is_file() {
+        return Some(dir);
+    }
+    if std::env::var("EOTS_REQUIRE_SHARED_DATA").as_deref() == Ok("1") {
+        panic!(
+            "EOTS_REQUIRE_SHARED_DATA=1 but the shared test data is missing at {}",
+            dir.display()
+        );
+    }
+    eprintln!(
+        "!!!! SKIPPED {test_name}: third-party test data not found at {} (set EOTS_SHARED_DATA) !!!!",
+        dir.display()
+    );
+    None
+}
+
+/// Like [`shared_data`] but returns a file or folder inside it.
+pub fn shared_file(test_name: &str, relative: &str) -> Option<PathBuf> {
+    shared_data(test_name).map(|d| d.join(relative))
+}
+
+/// A fresh scratch directory under the workspace `target/`, removed and re-created per call.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = workspace_root().join("target/test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir under target/");
+    dir
+}
