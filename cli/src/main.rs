@@ -75,9 +75,23 @@ fn main() {
         Command::PaperProfile(a) => paper_cmd::run(&a),
     };
     if let Err(e) = result {
-        // One line, whatever the error chain holds.
-        let line = format!("{e:#}").replace(['\n', '\r'], " ");
-        eprintln!("eots: error: {line}");
+        eprintln!("eots: error: {}", one_line(&e));
         std::process::exit(2);
     }
+}
+
+/// The error and its causes on one line, each cause only if its text is not already shown (our
+/// library errors print their source inside their own message).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line.replace(['\n', '\r'], " ")
 }
