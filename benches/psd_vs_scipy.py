@@ -5,6 +5,7 @@ the same parameters (values compared, speed ratio printed), and the MCAP Imu dec
 Run with benches/run (it builds the release binaries and uses the test venv)."""
 import argparse
 import json
+import os
 import pathlib
 import subprocess
 import tempfile
@@ -32,8 +33,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=10_000_000)
     ap.add_argument("--fs", type=float, default=1000.0)
-    ap.add_argument("--nperseg", type=int, default=100_000, help="100 s at 1 kHz: 0.01 Hz bins")
-    ap.add_argument("--noverlap", type=int, default=50_000)
+    ap.add_argument("--nperseg", type=int, nargs="+", default=[100_000, 16_384, 4_096],
+                    help="segment lengths to compare (100000 = 100 s at 1 kHz: 0.01 Hz bins); "
+                         "each with 50 %% overlap")
     ap.add_argument("--window", default="hann")
     ap.add_argument("--detrend", default="constant")
     ap.add_argument("--repeats", type=int, default=3)
@@ -47,21 +49,28 @@ def main():
         tmp = pathlib.Path(tmp)
         inp, out = tmp / "x.f64", tmp / "p.f64"
         x.astype("<f8").tofile(inp)
-
-        scipy_s, (_, ref) = best_of(lambda: scipy.signal.welch(
-            x, fs=a.fs, window=a.window, nperseg=a.nperseg, noverlap=a.noverlap,
-            detrend=False if a.detrend == "none" else a.detrend), a.repeats)
-
-        ours_runs = []
-        for _ in range(a.repeats):
-            r = subprocess.run([REL / "examples" / "welch_file", inp, str(a.fs), str(a.nperseg),
-                                str(a.noverlap), a.window, a.detrend, out],
-                               check=True, capture_output=True, text=True)
-            ours_runs.append(json.loads(r.stdout)["seconds"])
-        ours_s = min(ours_runs)
-        ours = np.fromfile(out, dtype="<f8")
-        lo = 1 if a.detrend == "constant" else 0  # DC is round-off of zero after detrending
-        rel = float(np.max(np.abs(ours[lo:] - ref[lo:]) / np.abs(ref[lo:])))
+        psd = []
+        for nperseg in a.nperseg:
+            noverlap = nperseg // 2
+            scipy_s, (_, ref) = best_of(lambda: scipy.signal.welch(
+                x, fs=a.fs, window=a.window, nperseg=nperseg, noverlap=noverlap,
+                detrend=False if a.detrend == "none" else a.detrend), a.repeats)
+            ours_runs = []
+            for _ in range(a.repeats):
+                r = subprocess.run([REL / "examples" / "welch_file", inp, str(a.fs), str(nperseg),
+                                    str(noverlap), a.window, a.detrend, out],
+                                   check=True, capture_output=True, text=True)
+                ours_runs.append(json.loads(r.stdout)["seconds"])
+            ours_s = min(ours_runs)
+            ours = np.fromfile(out, dtype="<f8")
+            lo = 1 if a.detrend == "constant" else 0  # DC is round-off of zero after detrending
+            rel = float(np.max(np.abs(ours[lo:] - ref[lo:]) / np.abs(ref[lo:])))
+            psd.append({
+                "samples": a.samples, "fs_hz": a.fs, "nperseg": nperseg, "noverlap": noverlap,
+                "window": a.window, "detrend": a.detrend, "repeats": a.repeats,
+                "scipy_seconds": scipy_s, "eots_seconds": ours_s, "speedup": scipy_s / ours_s,
+                "max_relative_difference": rel, "equal_within_1e-9": rel < 1e-9,
+            })
 
         bag = tmp / "imu.mcap"
         subprocess.run([REL / "eots", "synth", "--duration", "600", "--rate", "1000", "--seed", "1",
@@ -71,25 +80,21 @@ def main():
         decode = json.loads(r.stdout)
 
     result = {
-        "psd": {
-            "samples": a.samples, "fs_hz": a.fs, "nperseg": a.nperseg, "noverlap": a.noverlap,
-            "window": a.window, "detrend": a.detrend, "repeats": a.repeats,
-            "scipy_version": scipy.__version__, "numpy_version": np.__version__,
-            "scipy_seconds": scipy_s, "eots_seconds": ours_s,
-            "speedup": scipy_s / ours_s, "max_relative_difference": rel,
-            "equal_within_1e-9": rel < 1e-9,
-        },
+        "scipy_version": scipy.__version__, "numpy_version": np.__version__,
+        "cpus": os.cpu_count(), "psd": psd,
         "mcap_imu_decode": {**decode, "bag": "eots synth 600 s at 1 kHz (600000 Imu messages, zstd)"},
     }
     if a.json:
         print(json.dumps(result))
         return
-    p = result["psd"]
-    print(f"Welch PSD, {a.samples} samples, {a.window} nperseg={a.nperseg} noverlap={a.noverlap} "
-          f"detrend={a.detrend} (best of {a.repeats})")
-    print(f"  scipy {scipy.__version__}: {p['scipy_seconds']*1e3:9.1f} ms")
-    print(f"  eots:         {p['eots_seconds']*1e3:9.1f} ms   -> {p['speedup']:.1f}x faster")
-    print(f"  max relative difference {rel:.2e} ({'equal' if rel < 1e-9 else 'NOT equal'} within 1e-9)")
+    print(f"Welch PSD of the same {a.samples} samples, {a.window}, 50 % overlap, "
+          f"detrend={a.detrend}, best of {a.repeats}; scipy {scipy.__version__} (one thread) "
+          f"vs eots ({os.cpu_count()} threads)")
+    print(f"  {'nperseg':>8}  {'scipy_ms':>9}  {'eots_ms':>8}  {'speedup':>7}  max_rel_diff")
+    for p in psd:
+        print(f"  {p['nperseg']:>8}  {p['scipy_seconds']*1e3:>9.1f}  {p['eots_seconds']*1e3:>8.1f}"
+              f"  {p['speedup']:>6.1f}x  {p['max_relative_difference']:.1e}"
+              f"{'' if p['equal_within_1e-9'] else '  NOT EQUAL within 1e-9'}")
     print(f"MCAP Imu decoding: {decode['messages']} messages in {decode['seconds']*1e3:.1f} ms "
           f"= {decode['messages_per_s']/1e6:.2f} M messages/s")
 

@@ -99,7 +99,7 @@ pub struct AxisAnalysis {
     pub profile: AxisProfile,
 }
 
-/// Frequency response-free check of the options against a record, before any FFT.
+/// Check the options against a record before any FFT; returns the Welch segment length.
 fn check(
     record_len: usize,
     rate_hz: f64,
