@@ -231,3 +231,33 @@ fn demo_recovers_the_paper_levels_from_its_own_bag() {
         assert!(dir.join(f).is_file(), "{f}");
     }
 }
+
+#[test]
+fn px4_log_with_logger_dropouts_is_refused_or_bridged_on_request() {
+    let Some(ulg) = shared_file("px4_dropouts", "px4-ulog/sample.ulg") else {
+        return;
+    };
+    common::assert_refused(
+        &["standardize".as_ref(), ulg.as_os_str()],
+        &["sample.ulg", "time jump", "--max-gap-periods"],
+    );
+    let out = json(&[
+        "standardize".as_ref(),
+        ulg.as_os_str(),
+        "--max-gap-periods".as_ref(),
+        "20".as_ref(),
+        "--json".as_ref(),
+    ]);
+    let note = out["sources"][0]["resampled"].as_str().unwrap();
+    assert!(note.contains("resampled linearly to 250.000 Hz"), "{note}");
+    assert_eq!(out["sources"][0]["stream"], "sensor_combined.gyro_rad");
+    for axis in ["roll", "pitch", "yaw"] {
+        let a = &out["axes"][axis];
+        let (raw, std) = (
+            a["raw_rms_rad_s"].as_f64().unwrap(),
+            a["standardized_rms_rad_s"].as_f64().unwrap(),
+        );
+        assert!(raw > 0.01 && raw < 2.0, "{axis}: {raw}");
+        assert!((std / raw - 1.0).abs() < 0.01, "{axis}: {std} vs {raw}");
+    }
+}

@@ -80,7 +80,7 @@ pub enum SamplingError {
     )]
     NotIncreasing { index: usize, t_s: f64, dt_s: f64 },
     #[error(
-        "time jump of {gap_s:.6} s at t = {t_s:.6} s (nominal period {period_s:.6} s, limit {limit} periods): cut it out with --from/--to"
+        "time jump of {gap_s:.6} s at t = {t_s:.6} s (nominal period {period_s:.6} s, limit {limit} periods): cut it out with --from/--to, or bridge it by linear interpolation with a larger --max-gap-periods"
     )]
     TimeJump {
         gap_s: f64,
@@ -161,10 +161,16 @@ pub fn regularize(
             });
         }
     }
+    let deviation = |dt: i64| (dt as f64 - period_ns).abs() / period_ns;
     let worst_jitter = intervals
         .iter()
-        .map(|&dt| (dt as f64 - period_ns).abs() / period_ns)
+        .map(|&dt| deviation(dt))
         .fold(0.0, f64::max);
+    let irregular = intervals
+        .iter()
+        .filter(|&&dt| deviation(dt) > policy.jitter_tolerance)
+        .count();
+    let longest_ns = intervals.last().copied().unwrap_or(0);
 
     let window = |v: &Vec<f64>| v[start..end].to_vec();
     if worst_jitter <= policy.jitter_tolerance {
@@ -212,10 +218,11 @@ pub fn regularize(
         sample_rate_hz: 1e9 / period_ns,
         rate_rad_s: out,
         resampled: Some(format!(
-            "irregular sampling (an interval deviates {:.1} % from the median {:.6} s, tolerance {:.1} %): resampled linearly to {:.3} Hz",
-            worst_jitter * 100.0,
-            period_ns * 1e-9,
+            "irregular sampling ({irregular} of {} intervals deviate more than {:.1} % from the median {:.6} s; longest {:.6} s): resampled linearly to {:.3} Hz",
+            intervals.len(),
             policy.jitter_tolerance * 100.0,
+            period_ns * 1e-9,
+            longest_ns as f64 * 1e-9,
             1e9 / period_ns
         )),
     })
