@@ -30,6 +30,8 @@
 
 pub mod bands;
 pub mod combine;
+pub mod controller;
+pub mod lti;
 pub mod paper;
 pub mod profile;
 pub mod psd;
