@@ -111,7 +111,10 @@ pub fn low_frequency_type(response: impl Fn(f64) -> Complex64, f_ref_hz: f64) ->
 /// Stability margins of a loop `L(jω)`, as python-control's `stability_margins` reports them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Margins {
-    /// Gain margin, dB (infinite when the phase never crosses −180°).
+    /// Gain margin, dB: how much the loop gain may *rise* before instability, the smallest
+    /// −20·log|L| over the −180° crossings where |L| < 1 (infinite if there is none). Crossings
+    /// with |L| > 1 (a conditionally stable loop, e.g. with a double integrator) bound a gain
+    /// *reduction* and are not counted.
     pub gain_margin_db: f64,
     /// Frequency of the phase crossover, Hz.
     pub phase_crossover_hz: f64,
@@ -125,8 +128,7 @@ pub struct Margins {
 
 /// Margins of the loop whose frequency response is `loop_fn(f_hz)`, over `[f0, f1]`. The phase is
 /// unwrapped along a dense log sweep so that delays (phase falling without bound) are handled;
-/// crossings are then refined by bisection. The smallest gain margin and the lowest gain
-/// crossover are reported.
+/// crossings are then refined by bisection. The lowest gain crossover is reported.
 pub fn stability_margins(loop_fn: impl Fn(f64) -> Complex64, f0_hz: f64, f1_hz: f64) -> Margins {
     let freqs = logspace_hz(f0_hz, f1_hz, 400);
     let values: Vec<Complex64> = freqs.iter().map(|&f| loop_fn(f)).collect();
@@ -167,7 +169,8 @@ pub fn stability_margins(loop_fn: impl Fn(f64) -> Complex64, f0_hz: f64, f1_hz: 
             // Phase at f continued from the unwrapped sweep, not the principal value.
             let p = phase[i - 1] + wrap(loop_fn(f).arg() - values[i - 1].arg());
             crossover_hz = f;
-            phase_margin_deg = (p + PI).to_degrees();
+            // The unwrapped phase starts from a principal value, so whole turns are arbitrary.
+            phase_margin_deg = wrap(p + PI).to_degrees();
             break;
         }
     }
@@ -185,7 +188,7 @@ pub fn stability_margins(loop_fn: impl Fn(f64) -> Complex64, f0_hz: f64, f1_hz: 
                 base + wrap(loop_fn(f).arg() - v0.arg()) - target
             });
             let gm = -20.0 * loop_fn(f).norm().log10();
-            if gm < gain_margin_db {
+            if gm > 0.0 && gm < gain_margin_db {
                 gain_margin_db = gm;
                 phase_crossover_hz = f;
             }
