@@ -31,6 +31,7 @@
 pub mod bands;
 pub mod combine;
 pub mod controller;
+pub mod gimbal_config;
 pub mod lti;
 pub mod paper;
 pub mod plant;
@@ -39,6 +40,8 @@ pub mod psd;
 pub mod rate_loop;
 pub mod sampling;
 pub mod series;
+pub mod simulate;
+pub mod stabilization;
 pub mod standardize;
 pub mod stats;
 pub mod synth;

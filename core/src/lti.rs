@@ -118,7 +118,7 @@ pub struct Margins {
     pub gain_margin_db: f64,
     /// Frequency of the phase crossover, Hz.
     pub phase_crossover_hz: f64,
-    /// Phase margin, degrees, at the gain crossover.
+    /// Phase margin, degrees, at the gain crossover (NaN when |L| > 1 over the whole sweep).
     pub phase_margin_deg: f64,
     /// Gain crossover frequency (|L| = 1), Hz; the loop's bandwidth.
     pub crossover_hz: f64,
@@ -161,7 +161,13 @@ pub fn stability_margins(loop_fn: impl Fn(f64) -> Complex64, f0_hz: f64, f1_hz: 
         (a * b).sqrt()
     };
     let mut crossover_hz = f64::NAN;
-    let mut phase_margin_deg = f64::INFINITY;
+    // No gain crossover in the sweep: if |L| stays above 1 the loop has no margin to report
+    // (NaN, which fails every `>=` test); if it stays below 1 the phase never matters.
+    let mut phase_margin_deg = if values[values.len() - 1].norm() > 1.0 {
+        f64::NAN
+    } else {
+        f64::INFINITY
+    };
     for i in 1..freqs.len() {
         let (m0, m1) = (values[i - 1].norm(), values[i].norm());
         if (m0 - 1.0) * (m1 - 1.0) <= 0.0 && m0 != m1 {

@@ -2,7 +2,10 @@
 
 /// Body axes of the drone, in the order x, y, z of `sensor_msgs/Imu.angular_velocity`
 /// (REP 103 body frame: x forward → roll, y left → pitch, z up → yaw).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
 pub enum BodyAxis {
     Roll,
     Pitch,

@@ -1,0 +1,272 @@
+//! The gimbal configuration: plant, actuator, gyro and controller per axis, loop timing and
+//! disturbance source. One YAML schema (`eots-gimbal-config/1`), read by the CLI and the nodes;
+//! every refusal names the field and the reason.
+
+use serde::{Deserialize, Serialize};
+
+use crate::controller::{ControllerShape, LinearAxis, RateController};
+use crate::plant::AxisPlant;
+use crate::rate_loop::LoopModel;
+use crate::series::BodyAxis;
+use crate::simulate::{AxisLoop, GyroModel, SimTiming};
+use crate::synth::SynthMethod;
+
+pub const CONFIG_FORMAT: &str = "eots-gimbal-config/1";
+
+/// The motor driving an axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Actuator {
+    /// Saturation of the commanded torque, N·m.
+    pub torque_limit_nm: f64,
+    /// Motor torque constant, N·m/A (turns currents of identification experiments into torque).
+    pub torque_constant_nm_per_a: f64,
+}
+
+/// One stabilized axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisConfig {
+    /// The drone body axis whose rate disturbs this gimbal axis (pan ← yaw, tilt ← pitch).
+    pub base_axis: BodyAxis,
+    pub plant: AxisPlant,
+    pub actuator: Actuator,
+    pub gyro: GyroModel,
+    pub controller: RateController,
+}
+
+/// Where the drone's rate comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceConfig {
+    /// Profile YAML, relative to the config file, or `embedded:paper`.
+    pub profile: String,
+    pub method: SynthMethod,
+    /// Seed of the disturbance's random phases.
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationConfig {
+    pub duration_s: f64,
+    /// Start-up transient left out of the statistics, s.
+    pub settle_s: f64,
+    /// Seed of the gyro noise.
+    pub seed: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GimbalConfig {
+    pub format: String,
+    pub description: String,
+    /// Controller (and gyro sampling) rate, Hz.
+    pub loop_rate_hz: f64,
+    /// Plant integration rate, Hz; a whole multiple of `loop_rate_hz`.
+    pub plant_rate_hz: f64,
+    /// Control periods between gyro sample and torque (computation delay).
+    pub delay_samples: u32,
+    pub disturbance: DisturbanceConfig,
+    pub simulation: SimulationConfig,
+    pub pan: AxisConfig,
+    pub tilt: AxisConfig,
+}
+
+/// The two gimbal axes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GimbalAxis {
+    Pan,
+    Tilt,
+}
+
+impl GimbalAxis {
+    pub const ALL: [GimbalAxis; 2] = [GimbalAxis::Pan, GimbalAxis::Tilt];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            GimbalAxis::Pan => "pan",
+            GimbalAxis::Tilt => "tilt",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    #[error("config is not valid YAML for {CONFIG_FORMAT}: {0}")]
+    Yaml(String),
+    #[error("config: {field}: {reason}")]
+    Invalid { field: String, reason: String },
+}
+
+fn invalid(field: impl Into<String>, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be a finite number > 0 (got {v})")))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be a finite number >= 0 (got {v})")))
+    }
+}
+
+impl GimbalConfig {
+    pub fn from_yaml(text: &str) -> Result<Self, ConfigError> {
+        let c: GimbalConfig = serde_yaml_ng::from_str(text)
+            .map_err(|e| ConfigError::Yaml(e.to_string().replace('\n', " ")))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn to_yaml(&self) -> String {
+        // Only maps with non-string keys fail to serialize; this struct has none.
+        serde_yaml_ng::to_string(self).unwrap_or_default()
+    }
+
+    pub fn axis(&self, axis: GimbalAxis) -> &AxisConfig {
+        match axis {
+            GimbalAxis::Pan => &self.pan,
+            GimbalAxis::Tilt => &self.tilt,
+        }
+    }
+
+    pub fn axis_mut(&mut self, axis: GimbalAxis) -> &mut AxisConfig {
+        match axis {
+            GimbalAxis::Pan => &mut self.pan,
+            GimbalAxis::Tilt => &mut self.tilt,
+        }
+    }
+
+    pub fn timing(&self) -> SimTiming {
+        SimTiming {
+            loop_rate_hz: self.loop_rate_hz,
+            plant_rate_hz: self.plant_rate_hz,
+            settle_s: self.simulation.settle_s,
+        }
+    }
+
+    pub fn axis_loop(&self, axis: GimbalAxis) -> AxisLoop {
+        let a = self.axis(axis);
+        AxisLoop {
+            plant: a.plant,
+            controller: a.controller,
+            torque_limit_nm: a.actuator.torque_limit_nm,
+            gyro: a.gyro,
+            delay_samples: self.delay_samples,
+        }
+    }
+
+    pub fn loop_model(&self, axis: GimbalAxis) -> LoopModel {
+        let a = self.axis(axis);
+        LoopModel {
+            inertia_kg_m2: a.plant.inertia_kg_m2,
+            viscous_nm_s_per_rad: a.plant.friction.viscous_nm_s_per_rad,
+            loop_rate_hz: self.loop_rate_hz,
+            delay_samples: self.delay_samples,
+            gyro_bandwidth_hz: a.gyro.bandwidth_hz,
+        }
+    }
+
+    pub fn linear_axis(&self, axis: GimbalAxis) -> LinearAxis {
+        let a = self.axis(axis);
+        LinearAxis {
+            inertia_kg_m2: a.plant.inertia_kg_m2,
+            viscous_nm_s_per_rad: a.plant.friction.viscous_nm_s_per_rad,
+        }
+    }
+
+    /// Check every value; the error names the field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.format != CONFIG_FORMAT {
+            return Err(invalid("format", format!("expected '{CONFIG_FORMAT}', got '{}'", self.format)));
+        }
+        positive("loop_rate_hz", self.loop_rate_hz)?;
+        positive("plant_rate_hz", self.plant_rate_hz)?;
+        let ratio = self.plant_rate_hz / self.loop_rate_hz;
+        if ratio < 1.0 || (ratio - ratio.round()).abs() > 1e-9 {
+            return Err(invalid(
+                "plant_rate_hz",
+                format!("must be a whole multiple of loop_rate_hz ({})", self.loop_rate_hz),
+            ));
+        }
+        if self.delay_samples > 100 {
+            return Err(invalid("delay_samples", "more than 100 control periods"));
+        }
+        positive("simulation.duration_s", self.simulation.duration_s)?;
+        non_negative("simulation.settle_s", self.simulation.settle_s)?;
+        if self.simulation.settle_s >= self.simulation.duration_s {
+            return Err(invalid("simulation.settle_s", "must be shorter than simulation.duration_s"));
+        }
+        if self.disturbance.profile.trim().is_empty() {
+            return Err(invalid("disturbance.profile", "empty"));
+        }
+        let nyquist = self.loop_rate_hz / 2.0;
+        for axis in GimbalAxis::ALL {
+            let a = self.axis(axis);
+            let f = |name: &str| format!("{}.{name}", axis.name());
+            positive(&f("plant.inertia_kg_m2"), a.plant.inertia_kg_m2)?;
+            non_negative(&f("plant.friction.static_nm"), a.plant.friction.static_nm)?;
+            non_negative(&f("plant.friction.coulomb_nm"), a.plant.friction.coulomb_nm)?;
+            non_negative(
+                &f("plant.friction.viscous_nm_s_per_rad"),
+                a.plant.friction.viscous_nm_s_per_rad,
+            )?;
+            if a.plant.friction.coulomb_nm > a.plant.friction.static_nm {
+                return Err(invalid(
+                    f("plant.friction.coulomb_nm"),
+                    "kinetic friction above the breakaway (static) friction",
+                ));
+            }
+            positive(&f("actuator.torque_limit_nm"), a.actuator.torque_limit_nm)?;
+            positive(&f("actuator.torque_constant_nm_per_a"), a.actuator.torque_constant_nm_per_a)?;
+            non_negative(&f("gyro.noise_density_rad_s_sqrt_hz"), a.gyro.noise_density_rad_s_sqrt_hz)?;
+            if !a.gyro.bias_rad_s.is_finite() {
+                return Err(invalid(f("gyro.bias_rad_s"), "must be finite"));
+            }
+            if let Some(bw) = a.gyro.bandwidth_hz {
+                positive(&f("gyro.bandwidth_hz"), bw)?;
+            }
+            let c = &a.controller;
+            positive(&f("controller.kp_nm_s_per_rad"), c.kp_nm_s_per_rad)?;
+            let shape = c.shape;
+            if shape.has_integrator() {
+                positive(&f("controller.integrator_hz"), c.integrator_hz)?;
+            }
+            if shape.has_boost() {
+                positive(&f("controller.boost_hz"), c.boost_hz)?;
+            }
+            if shape.has_lead() {
+                positive(&f("controller.lead_zero_hz"), c.lead_zero_hz)?;
+                positive(&f("controller.lead_pole_hz"), c.lead_pole_hz)?;
+                if c.lead_pole_hz <= c.lead_zero_hz {
+                    return Err(invalid(f("controller.lead_pole_hz"), "must be above lead_zero_hz"));
+                }
+                if c.lead_pole_hz >= nyquist {
+                    return Err(invalid(
+                        f("controller.lead_pole_hz"),
+                        format!("must be below the loop's Nyquist frequency ({nyquist} Hz)"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Shapes in the order the CLI lists them.
+pub fn shape_from_key(key: &str) -> Option<ControllerShape> {
+    ControllerShape::ALL.into_iter().find(|s| s.key() == key)
+}

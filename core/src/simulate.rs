@@ -1,0 +1,308 @@
+//! Time-domain simulation of one stabilized axis (paper §2.4): the stick-slip plant integrated
+//! at a fine fixed step, the discrete controller at its loop rate, the payload gyro between them,
+//! and the drone's rate dragging the gimbal through the bearing.
+//!
+//! Per control period: the gyro is sampled (first-order bandwidth, bias, white noise), the
+//! controller computes a torque, and after `delay_samples` periods that torque is held (ZOH)
+//! over the plant steps of one period. Everything random comes from the seed: the same seed
+//! gives the same bits.
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::controller::RateController;
+use crate::plant::{AxisPlant, AxisState};
+use crate::rate_loop::DiscreteRateController;
+
+/// The payload gyro that closes the rate loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct GyroModel {
+    /// White rate-noise density, one-sided, rad/s/√Hz.
+    pub noise_density_rad_s_sqrt_hz: f64,
+    /// Constant bias, rad/s.
+    pub bias_rad_s: f64,
+    /// First-order bandwidth, Hz (`None`: ideal).
+    pub bandwidth_hz: Option<f64>,
+}
+
+/// One axis' loop: plant, controller, actuator limit, gyro, delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisLoop {
+    pub plant: AxisPlant,
+    pub controller: RateController,
+    pub torque_limit_nm: f64,
+    pub gyro: GyroModel,
+    /// Control periods between a gyro sample and the torque it causes (1: one-sample delay).
+    pub delay_samples: u32,
+}
+
+/// Rates and duration of a simulation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimTiming {
+    pub loop_rate_hz: f64,
+    /// Plant integration rate; an integer multiple of the loop rate.
+    pub plant_rate_hz: f64,
+    /// Initial part left out of the statistics, s.
+    pub settle_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error("simulation: plant_rate_hz ({plant}) must be a whole multiple of loop_rate_hz ({control})")]
+    RateRatio { plant: f64, control: f64 },
+    #[error("simulation: the base-rate signal has {0} samples; at least one control period plus one sample is needed")]
+    TooShort(usize),
+    #[error("simulation: settle_s ({settle_s}) leaves nothing of the {duration_s} s run to measure")]
+    SettleTooLong { settle_s: f64, duration_s: f64 },
+}
+
+/// The recorded run, one entry per control period.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct AxisTrace {
+    pub loop_rate_hz: f64,
+    /// Inertial angle of the gimbal: the LOS error, rad.
+    pub los_rad: Vec<f64>,
+    /// Inertial rate of the gimbal, rad/s.
+    pub rate_rad_s: Vec<f64>,
+    /// What the gyro reported, rad/s.
+    pub gyro_rad_s: Vec<f64>,
+    /// Motor torque applied over the period, N·m.
+    pub torque_nm: Vec<f64>,
+    /// Bearing friction on the gimbal at the end of the period (the disturbance torque), N·m.
+    pub friction_nm: Vec<f64>,
+    /// Base (drone) rate at the sample, rad/s.
+    pub base_rate_rad_s: Vec<f64>,
+    /// Whether the bearing was stuck at the end of the period.
+    pub stuck: Vec<bool>,
+}
+
+/// Statistics after the settling time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AxisSummary {
+    pub los_rms_urad: f64,
+    pub los_peak_urad: f64,
+    pub torque_rms_nm: f64,
+    pub torque_peak_nm: f64,
+    pub disturbance_rms_rad_s: f64,
+    /// Share of the time the bearing stuck.
+    pub stuck_fraction: f64,
+}
+
+fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+    // Box-Muller with the portable libm, so the noise is the same on every machine.
+    let u1 = ((rng.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+    let u2 = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+    libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(std::f64::consts::TAU * u2)
+}
+
+/// Simulate one axis driven by `base_rate_rad_s`, sampled at the plant rate from t = 0. The
+/// gyro noise uses `seed` with stream `stream` (one per axis).
+pub fn simulate_axis(
+    axis: &AxisLoop,
+    base_rate_rad_s: &[f64],
+    timing: &SimTiming,
+    seed: u64,
+    stream: u64,
+) -> Result<AxisTrace, SimError> {
+    let ratio = timing.plant_rate_hz / timing.loop_rate_hz;
+    if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
+        return Err(SimError::RateRatio {
+            plant: timing.plant_rate_hz,
+            control: timing.loop_rate_hz,
+        });
+    }
+    let sub = ratio.round() as usize;
+    if base_rate_rad_s.len() < sub + 1 {
+        return Err(SimError::TooShort(base_rate_rad_s.len()));
+    }
+    let periods = (base_rate_rad_s.len() - 1) / sub;
+    let dt_plant = 1.0 / timing.plant_rate_hz;
+    let dt_loop = 1.0 / timing.loop_rate_hz;
+
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    let noise_sigma = axis.gyro.noise_density_rad_s_sqrt_hz * (timing.loop_rate_hz / 2.0).sqrt();
+    let gyro_pole = axis
+        .gyro
+        .bandwidth_hz
+        .map(|bw| (-std::f64::consts::TAU * bw * dt_loop).exp());
+
+    let mut controller =
+        DiscreteRateController::new(axis.controller, timing.loop_rate_hz, axis.torque_limit_nm);
+    // The gimbal starts at rest on the bearing, turning with the base.
+    let mut state = AxisState {
+        angle_rad: 0.0,
+        rate_rad_s: base_rate_rad_s[0],
+        stuck: true,
+    };
+    let mut gyro_filtered = state.rate_rad_s;
+    let mut pending = std::collections::VecDeque::from(vec![0.0; axis.delay_samples as usize]);
+    let mut trace = AxisTrace {
+        loop_rate_hz: timing.loop_rate_hz,
+        ..Default::default()
+    };
+    for k in 0..periods {
+        gyro_filtered = match gyro_pole {
+            Some(q) => q * gyro_filtered + (1.0 - q) * state.rate_rad_s,
+            None => state.rate_rad_s,
+        };
+        let noise = if noise_sigma > 0.0 { noise_sigma * standard_normal(&mut rng) } else { 0.0 };
+        let measured = gyro_filtered + axis.gyro.bias_rad_s + noise;
+        pending.push_back(controller.update(-measured));
+        let torque = pending.pop_front().unwrap_or(0.0);
+
+        trace.los_rad.push(state.angle_rad);
+        trace.rate_rad_s.push(state.rate_rad_s);
+        trace.gyro_rad_s.push(measured);
+        trace.base_rate_rad_s.push(base_rate_rad_s[k * sub]);
+        trace.torque_nm.push(torque);
+        let mut friction = 0.0;
+        for i in 0..sub {
+            let n = k * sub + i;
+            friction = axis
+                .plant
+                .step(&mut state, torque, base_rate_rad_s[n], base_rate_rad_s[n + 1], dt_plant)
+                .friction_nm;
+        }
+        trace.friction_nm.push(friction);
+        trace.stuck.push(state.stuck);
+    }
+    Ok(trace)
+}
+
+fn rms(x: &[f64]) -> f64 {
+    crate::stats::rms(x)
+}
+
+fn peak(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+impl AxisTrace {
+    pub fn duration_s(&self) -> f64 {
+        self.los_rad.len() as f64 / self.loop_rate_hz
+    }
+
+    /// Statistics over the part after `settle_s`.
+    pub fn summary(&self, settle_s: f64) -> Result<AxisSummary, SimError> {
+        let first = (settle_s * self.loop_rate_hz).ceil() as usize;
+        if first >= self.los_rad.len() {
+            return Err(SimError::SettleTooLong {
+                settle_s,
+                duration_s: self.duration_s(),
+            });
+        }
+        let stuck = self.stuck[first..].iter().filter(|s| **s).count();
+        Ok(AxisSummary {
+            los_rms_urad: rms(&self.los_rad[first..]) * 1e6,
+            los_peak_urad: peak(&self.los_rad[first..]) * 1e6,
+            torque_rms_nm: rms(&self.torque_nm[first..]),
+            torque_peak_nm: peak(&self.torque_nm[first..]),
+            disturbance_rms_rad_s: rms(&self.base_rate_rad_s[first..]),
+            stuck_fraction: stuck as f64 / (self.stuck.len() - first) as f64,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{ControllerShape, LinearAxis, kp_for_crossover};
+    use crate::plant::Friction;
+    use realfft::num_complex::Complex64;
+    use std::f64::consts::TAU;
+
+    fn pan_loop(friction: bool) -> AxisLoop {
+        let axis = LinearAxis { inertia_kg_m2: 0.00167, viscous_nm_s_per_rad: 0.0017 };
+        AxisLoop {
+            plant: AxisPlant {
+                inertia_kg_m2: axis.inertia_kg_m2,
+                friction: Friction {
+                    static_nm: if friction { 0.00144 } else { 0.0 },
+                    coulomb_nm: if friction { 0.00144 } else { 0.0 },
+                    viscous_nm_s_per_rad: axis.viscous_nm_s_per_rad,
+                },
+            },
+            controller: RateController {
+                shape: ControllerShape::PiLpfLead,
+                kp_nm_s_per_rad: kp_for_crossover(&axis, 30.0),
+                integrator_hz: 5.0,
+                boost_hz: 1.5,
+                lead_zero_hz: 15.0,
+                lead_pole_hz: 90.0,
+            },
+            torque_limit_nm: 1.0,
+            gyro: GyroModel::default(),
+            delay_samples: 1,
+        }
+    }
+
+    const TIMING: SimTiming = SimTiming { loop_rate_hz: 1000.0, plant_rate_hz: 10_000.0, settle_s: 2.0 };
+
+    #[test]
+    fn friction_free_run_matches_the_linear_disturbance_response() {
+        // Base rate sine at 3 Hz; with viscous friction only the loop is linear, and the LOS
+        // amplitude must follow |θ/ω_base| of the discrete loop. Continuous-time closed form
+        // θ/ω_b = c/(Js² + cs + sC(s)) is within 1 % at 3 Hz, far below the 1 kHz loop rate.
+        let lp = pan_loop(false);
+        let f = 3.0;
+        let n = 10_000 * 12 + 1;
+        let base: Vec<f64> = (0..n).map(|i| 0.05 * (TAU * f * i as f64 / 1e4).sin()).collect();
+        let trace = simulate_axis(&lp, &base, &TIMING, 1, 0).unwrap();
+        // Amplitude from the last 6 s (18 whole periods), sine/cosine projection.
+        let m = 6000;
+        let (mut a, mut b) = (0.0, 0.0);
+        for i in trace.los_rad.len() - m..trace.los_rad.len() {
+            let ph = TAU * f * i as f64 / 1000.0;
+            a += trace.los_rad[i] * ph.sin();
+            b += trace.los_rad[i] * ph.cos();
+        }
+        let measured = Complex64::new(a, b).norm() * 2.0 / m as f64;
+        let axis = LinearAxis { inertia_kg_m2: 0.00167, viscous_nm_s_per_rad: 0.0017 };
+        let expect = lp.controller.base_rate_to_los(&axis).at_hz(f).norm() * 0.05;
+        assert!((measured - expect).abs() < 0.01 * expect, "{measured} vs {expect}");
+    }
+
+    #[test]
+    fn same_seed_same_bits_with_gyro_noise() {
+        let mut lp = pan_loop(true);
+        lp.gyro = GyroModel {
+            noise_density_rad_s_sqrt_hz: 1e-4,
+            bias_rad_s: 1e-4,
+            bandwidth_hz: Some(200.0),
+        };
+        let base: Vec<f64> = (0..20_001).map(|i| 0.05 * (TAU * 1.3 * i as f64 / 1e4).sin()).collect();
+        let a = simulate_axis(&lp, &base, &TIMING, 7, 0).unwrap();
+        let b = simulate_axis(&lp, &base, &TIMING, 7, 0).unwrap();
+        let c = simulate_axis(&lp, &base, &TIMING, 8, 0).unwrap();
+        assert_eq!(a, b);
+        assert_ne!(a.los_rad, c.los_rad);
+    }
+
+    #[test]
+    fn friction_makes_the_disturbance_and_the_loop_rejects_it() {
+        let base: Vec<f64> = (0..10_000 * 10 + 1)
+            .map(|i| 0.05 * (TAU * 0.8 * i as f64 / 1e4).sin())
+            .collect();
+        let open = AxisLoop { torque_limit_nm: 0.0, ..pan_loop(true) };
+        let closed = pan_loop(true);
+        let s_open = simulate_axis(&open, &base, &TIMING, 1, 0).unwrap().summary(2.0).unwrap();
+        let s_closed = simulate_axis(&closed, &base, &TIMING, 1, 0).unwrap().summary(2.0).unwrap();
+        // Without torque the gimbal is dragged along (mostly stuck); the loop holds the LOS.
+        assert!(s_open.stuck_fraction > 0.5, "{s_open:?}");
+        assert!(s_closed.los_rms_urad < 0.01 * s_open.los_rms_urad, "{s_closed:?} vs {s_open:?}");
+        assert!(s_closed.torque_peak_nm <= 1.0);
+    }
+
+    #[test]
+    fn bad_timing_is_refused() {
+        let lp = pan_loop(true);
+        let t = SimTiming { plant_rate_hz: 2500.0, ..TIMING };
+        assert!(simulate_axis(&lp, &[0.0; 100], &t, 1, 0).is_err());
+        assert!(simulate_axis(&lp, &[0.0; 5], &TIMING, 1, 0).is_err());
+        let trace = simulate_axis(&lp, &[0.0; 101], &TIMING, 1, 0).unwrap();
+        assert!(trace.summary(5.0).is_err());
+    }
+}

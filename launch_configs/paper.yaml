@@ -1,0 +1,61 @@
+# The paper's gimbal (§2.4): Table 4 plant, the paper disturbance profile at Table 2 levels,
+# PI(LPF) LEAD at 1 kHz with a one-sample computation delay.
+format: eots-gimbal-config/1
+description: >-
+  Two-axis EOTS of the paper: Table 4 inertia and friction, pan driven by yaw (0.0559 rad/s RMS)
+  and tilt by pitch (0.126 rad/s RMS) of the paper profile, PI(LPF) LEAD rate loops.
+loop_rate_hz: 1000.0
+plant_rate_hz: 10000.0
+delay_samples: 1
+disturbance:
+  profile: profiles/paper.yaml
+  method: sines
+  seed: 1
+simulation:
+  duration_s: 60.0
+  settle_s: 5.0
+  seed: 1
+pan:
+  base_axis: yaw
+  plant:
+    inertia_kg_m2: 0.001670          # Table 4 (printed kg.mm², kg.m² meant)
+    friction:
+      static_nm: 0.00144             # Table 4 static friction (breakaway, Eq. 5)
+      coulomb_nm: 0.00144            # not in the paper: taken equal to the breakaway torque
+      viscous_nm_s_per_rad: 0.0017   # Table 4 viscous friction
+  actuator:
+    torque_limit_nm: 0.5
+    torque_constant_nm_per_a: 0.1
+  gyro:
+    noise_density_rad_s_sqrt_hz: 0.0
+    bias_rad_s: 0.0
+    bandwidth_hz: 400.0
+  controller:
+    shape: pi_lpf_lead
+    kp_nm_s_per_rad: 0.27
+    integrator_hz: 30.0
+    boost_hz: 8.0
+    lead_zero_hz: 20.0
+    lead_pole_hz: 60.0
+tilt:
+  base_axis: pitch
+  plant:
+    inertia_kg_m2: 0.000622
+    friction:
+      static_nm: 0.00144
+      coulomb_nm: 0.00144
+      viscous_nm_s_per_rad: 0.0017
+  actuator:
+    torque_limit_nm: 0.5
+    torque_constant_nm_per_a: 0.1
+  gyro:
+    noise_density_rad_s_sqrt_hz: 0.0
+    bias_rad_s: 0.0
+    bandwidth_hz: 400.0
+  controller:
+    shape: pi_lpf_lead
+    kp_nm_s_per_rad: 0.116
+    integrator_hz: 20.0
+    boost_hz: 12.0
+    lead_zero_hz: 30.0
+    lead_pole_hz: 90.0
