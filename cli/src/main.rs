@@ -5,6 +5,7 @@
 
 mod args;
 mod demo_cmd;
+mod gimbal_cmd;
 mod info_cmd;
 mod paper_cmd;
 mod plot;
@@ -40,6 +41,10 @@ enum Command {
     Info(info_cmd::InfoArgs),
     /// Print the paper profile (Tables 1-2) as YAML.
     PaperProfile(paper_cmd::PaperArgs),
+    /// Disturbance responses θ_LOS/T_d of the five Table 3 shapes, types and loop margins.
+    Bode(gimbal_cmd::BodeArgs),
+    /// Simulate the stabilized pan/tilt gimbal under the standardized disturbance (LOS in µrad).
+    Simulate(gimbal_cmd::SimulateArgs),
 }
 
 fn main() {
@@ -73,6 +78,8 @@ fn main() {
         Command::Synth(a) => synth_cmd::run(&a),
         Command::Info(a) => info_cmd::run(&a),
         Command::PaperProfile(a) => paper_cmd::run(&a),
+        Command::Bode(a) => gimbal_cmd::run_bode(&a),
+        Command::Simulate(a) => gimbal_cmd::run_simulate(&a),
     };
     if let Err(e) = result {
         eprintln!("eots: error: {}", one_line(&e));

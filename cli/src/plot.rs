@@ -209,3 +209,153 @@ fn draw_spectrum(
         .draw()?;
     Ok(())
 }
+
+/// A curve of a Bode plot: magnitude and phase over frequency.
+pub struct BodeCurve<'a> {
+    pub label: &'a str,
+    pub f_hz: &'a [f64],
+    pub magnitude_db: &'a [f64],
+    pub phase_deg: &'a [f64],
+    pub color: RGBColor,
+}
+
+pub const PALETTE: [RGBColor; 5] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+];
+
+/// Bode magnitude and phase of several curves, one column per group (e.g. per axis).
+pub fn draw_bode(path: &Path, title: &str, groups: &[(&str, Vec<BodeCurve>)]) -> Result<()> {
+    register_font();
+    let err = draw_err(path);
+    let root =
+        BitMapBackend::new(path, (800 * groups.len().max(1) as u32, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let root = root.titled(title, (FAMILY, 24)).map_err(&err)?;
+    let cols = root.split_evenly((1, groups.len().max(1)));
+    for ((name, curves), col) in groups.iter().zip(&cols) {
+        let (top, bottom) = col.split_vertically(col.dim_in_pixel().1 * 3 / 5);
+        let fmin = curves
+            .iter()
+            .flat_map(|c| c.f_hz.first())
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let fmax = curves
+            .iter()
+            .flat_map(|c| c.f_hz.last())
+            .cloned()
+            .fold(0.0, f64::max);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for c in curves {
+            for &m in c.magnitude_db.iter().filter(|m| m.is_finite()) {
+                lo = lo.min(m);
+                hi = hi.max(m);
+            }
+        }
+        let mut chart = ChartBuilder::on(&top)
+            .caption(format!("{name}: |θ_LOS / T_d|"), (FAMILY, 18))
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(64)
+            .build_cartesian_2d((fmin..fmax).log_scale(), (lo - 5.0)..(hi + 5.0))
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .y_desc("magnitude [dB rad/(N·m)]")
+            .label_style((FAMILY, 13))
+            .draw()
+            .map_err(&err)?;
+        for c in curves {
+            let color = c.color;
+            chart
+                .draw_series(LineSeries::new(
+                    c.f_hz.iter().cloned().zip(c.magnitude_db.iter().cloned()),
+                    color.stroke_width(2),
+                ))
+                .map_err(&err)?
+                .label(c.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .label_font((FAMILY, 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(&err)?;
+        let mut chart = ChartBuilder::on(&bottom)
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(64)
+            .build_cartesian_2d((fmin..fmax).log_scale(), -270.0..90.0)
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("frequency [Hz]")
+            .y_desc("phase [deg]")
+            .label_style((FAMILY, 13))
+            .draw()
+            .map_err(&err)?;
+        for c in curves {
+            chart
+                .draw_series(LineSeries::new(
+                    c.f_hz.iter().cloned().zip(c.phase_deg.iter().cloned()),
+                    c.color.stroke_width(2),
+                ))
+                .map_err(&err)?;
+        }
+    }
+    root.present().map_err(&err)?;
+    Ok(())
+}
+
+/// LOS angle against time, one row per axis (the paper's Figure 9).
+pub fn draw_los(path: &Path, title: &str, rows: &[(&str, &[f64], f64)]) -> Result<()> {
+    register_font();
+    let err = draw_err(path);
+    let root = BitMapBackend::new(path, (1600, 360 * rows.len() as u32 + 60)).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let root = root.titled(title, (FAMILY, 24)).map_err(&err)?;
+    let cells = root.split_evenly((rows.len().max(1), 1));
+    for ((name, los_urad, rate_hz), area) in rows.iter().zip(&cells) {
+        let trace = Trace {
+            label: "LOS [µrad]",
+            samples: los_urad,
+            sample_rate_hz: *rate_hz,
+            color: RAW,
+        };
+        let peak = los_urad
+            .iter()
+            .fold(0.0f64, |a, v| a.max(v.abs()))
+            .max(1e-9);
+        let duration = (los_urad.len() as f64 / rate_hz).max(1e-3);
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{name} LOS angle"), (FAMILY, 18))
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..duration, -peak * 1.05..peak * 1.05)
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time [s]")
+            .y_desc("θ_LOS [µrad]")
+            .label_style((FAMILY, 13))
+            .draw()
+            .map_err(&err)?;
+        chart
+            .draw_series(LineSeries::new(
+                envelope(trace.samples, trace.sample_rate_hz, 3000),
+                trace.color,
+            ))
+            .map_err(&err)?;
+    }
+    root.present().map_err(&err)?;
+    Ok(())
+}

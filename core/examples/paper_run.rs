@@ -16,7 +16,11 @@ fn main() {
         eprintln!("paper_run: {e}");
         std::process::exit(2)
     });
-    println!("{:.1} s simulated in {:.2} s", cfg.simulation.duration_s, t.elapsed().as_secs_f64());
+    println!(
+        "{:.1} s simulated in {:.2} s",
+        cfg.simulation.duration_s,
+        t.elapsed().as_secs_f64()
+    );
     for r in runs {
         println!("{:?}: {:?}\n   {:?}", r.axis, r.summary, r.margins);
     }

@@ -111,7 +111,10 @@ fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(invalid(field, format!("must be a finite number > 0 (got {v})")))
+        Err(invalid(
+            field,
+            format!("must be a finite number > 0 (got {v})"),
+        ))
     }
 }
 
@@ -119,7 +122,10 @@ fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(invalid(field, format!("must be a finite number >= 0 (got {v})")))
+        Err(invalid(
+            field,
+            format!("must be a finite number >= 0 (got {v})"),
+        ))
     }
 }
 
@@ -191,7 +197,10 @@ impl GimbalConfig {
     /// Check every value; the error names the field.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.format != CONFIG_FORMAT {
-            return Err(invalid("format", format!("expected '{CONFIG_FORMAT}', got '{}'", self.format)));
+            return Err(invalid(
+                "format",
+                format!("expected '{CONFIG_FORMAT}', got '{}'", self.format),
+            ));
         }
         positive("loop_rate_hz", self.loop_rate_hz)?;
         positive("plant_rate_hz", self.plant_rate_hz)?;
@@ -199,7 +208,10 @@ impl GimbalConfig {
         if ratio < 1.0 || (ratio - ratio.round()).abs() > 1e-9 {
             return Err(invalid(
                 "plant_rate_hz",
-                format!("must be a whole multiple of loop_rate_hz ({})", self.loop_rate_hz),
+                format!(
+                    "must be a whole multiple of loop_rate_hz ({})",
+                    self.loop_rate_hz
+                ),
             ));
         }
         if self.delay_samples > 100 {
@@ -208,7 +220,10 @@ impl GimbalConfig {
         positive("simulation.duration_s", self.simulation.duration_s)?;
         non_negative("simulation.settle_s", self.simulation.settle_s)?;
         if self.simulation.settle_s >= self.simulation.duration_s {
-            return Err(invalid("simulation.settle_s", "must be shorter than simulation.duration_s"));
+            return Err(invalid(
+                "simulation.settle_s",
+                "must be shorter than simulation.duration_s",
+            ));
         }
         if self.disturbance.profile.trim().is_empty() {
             return Err(invalid("disturbance.profile", "empty"));
@@ -231,8 +246,14 @@ impl GimbalConfig {
                 ));
             }
             positive(&f("actuator.torque_limit_nm"), a.actuator.torque_limit_nm)?;
-            positive(&f("actuator.torque_constant_nm_per_a"), a.actuator.torque_constant_nm_per_a)?;
-            non_negative(&f("gyro.noise_density_rad_s_sqrt_hz"), a.gyro.noise_density_rad_s_sqrt_hz)?;
+            positive(
+                &f("actuator.torque_constant_nm_per_a"),
+                a.actuator.torque_constant_nm_per_a,
+            )?;
+            non_negative(
+                &f("gyro.noise_density_rad_s_sqrt_hz"),
+                a.gyro.noise_density_rad_s_sqrt_hz,
+            )?;
             if !a.gyro.bias_rad_s.is_finite() {
                 return Err(invalid(f("gyro.bias_rad_s"), "must be finite"));
             }
@@ -252,7 +273,10 @@ impl GimbalConfig {
                 positive(&f("controller.lead_zero_hz"), c.lead_zero_hz)?;
                 positive(&f("controller.lead_pole_hz"), c.lead_pole_hz)?;
                 if c.lead_pole_hz <= c.lead_zero_hz {
-                    return Err(invalid(f("controller.lead_pole_hz"), "must be above lead_zero_hz"));
+                    return Err(invalid(
+                        f("controller.lead_pole_hz"),
+                        "must be above lead_zero_hz",
+                    ));
                 }
                 if c.lead_pole_hz >= nyquist {
                     return Err(invalid(

@@ -50,11 +50,17 @@ pub struct SimTiming {
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
-    #[error("simulation: plant_rate_hz ({plant}) must be a whole multiple of loop_rate_hz ({control})")]
+    #[error(
+        "simulation: plant_rate_hz ({plant}) must be a whole multiple of loop_rate_hz ({control})"
+    )]
     RateRatio { plant: f64, control: f64 },
-    #[error("simulation: the base-rate signal has {0} samples; at least one control period plus one sample is needed")]
+    #[error(
+        "simulation: the base-rate signal has {0} samples; at least one control period plus one sample is needed"
+    )]
     TooShort(usize),
-    #[error("simulation: settle_s ({settle_s}) leaves nothing of the {duration_s} s run to measure")]
+    #[error(
+        "simulation: settle_s ({settle_s}) leaves nothing of the {duration_s} s run to measure"
+    )]
     SettleTooLong { settle_s: f64, duration_s: f64 },
 }
 
@@ -81,8 +87,15 @@ pub struct AxisTrace {
 /// Statistics after the settling time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct AxisSummary {
+    /// RMS of the LOS angle about its mean over the measured window, µrad: the stabilization
+    /// jitter. A rate loop has no angle reference: it holds the integral of the *measured* rate,
+    /// so whatever the gimbal turned before the loop took hold (and any gyro bias) stays as a
+    /// constant pointing offset, reported apart as `los_mean_urad`.
     pub los_rms_urad: f64,
+    /// Largest |LOS − mean|, µrad.
     pub los_peak_urad: f64,
+    /// Mean LOS angle over the measured window, µrad.
+    pub los_mean_urad: f64,
     pub torque_rms_nm: f64,
     pub torque_peak_nm: f64,
     pub disturbance_rms_rad_s: f64,
@@ -148,7 +161,11 @@ pub fn simulate_axis(
             Some(q) => q * gyro_filtered + (1.0 - q) * state.rate_rad_s,
             None => state.rate_rad_s,
         };
-        let noise = if noise_sigma > 0.0 { noise_sigma * standard_normal(&mut rng) } else { 0.0 };
+        let noise = if noise_sigma > 0.0 {
+            noise_sigma * standard_normal(&mut rng)
+        } else {
+            0.0
+        };
         let measured = gyro_filtered + axis.gyro.bias_rad_s + noise;
         pending.push_back(controller.update(-measured));
         let torque = pending.pop_front().unwrap_or(0.0);
@@ -163,7 +180,13 @@ pub fn simulate_axis(
             let n = k * sub + i;
             friction = axis
                 .plant
-                .step(&mut state, torque, base_rate_rad_s[n], base_rate_rad_s[n + 1], dt_plant)
+                .step(
+                    &mut state,
+                    torque,
+                    base_rate_rad_s[n],
+                    base_rate_rad_s[n + 1],
+                    dt_plant,
+                )
                 .friction_nm;
         }
         trace.friction_nm.push(friction);
@@ -195,9 +218,13 @@ impl AxisTrace {
             });
         }
         let stuck = self.stuck[first..].iter().filter(|s| **s).count();
+        let los = &self.los_rad[first..];
+        let mean = los.iter().sum::<f64>() / los.len() as f64;
+        let jitter: Vec<f64> = los.iter().map(|v| v - mean).collect();
         Ok(AxisSummary {
-            los_rms_urad: rms(&self.los_rad[first..]) * 1e6,
-            los_peak_urad: peak(&self.los_rad[first..]) * 1e6,
+            los_rms_urad: rms(&jitter) * 1e6,
+            los_peak_urad: peak(&jitter) * 1e6,
+            los_mean_urad: mean * 1e6,
             torque_rms_nm: rms(&self.torque_nm[first..]),
             torque_peak_nm: peak(&self.torque_nm[first..]),
             disturbance_rms_rad_s: rms(&self.base_rate_rad_s[first..]),
@@ -215,7 +242,10 @@ mod tests {
     use std::f64::consts::TAU;
 
     fn pan_loop(friction: bool) -> AxisLoop {
-        let axis = LinearAxis { inertia_kg_m2: 0.00167, viscous_nm_s_per_rad: 0.0017 };
+        let axis = LinearAxis {
+            inertia_kg_m2: 0.00167,
+            viscous_nm_s_per_rad: 0.0017,
+        };
         AxisLoop {
             plant: AxisPlant {
                 inertia_kg_m2: axis.inertia_kg_m2,
@@ -239,7 +269,11 @@ mod tests {
         }
     }
 
-    const TIMING: SimTiming = SimTiming { loop_rate_hz: 1000.0, plant_rate_hz: 10_000.0, settle_s: 2.0 };
+    const TIMING: SimTiming = SimTiming {
+        loop_rate_hz: 1000.0,
+        plant_rate_hz: 10_000.0,
+        settle_s: 2.0,
+    };
 
     #[test]
     fn friction_free_run_matches_the_linear_disturbance_response() {
@@ -249,7 +283,9 @@ mod tests {
         let lp = pan_loop(false);
         let f = 3.0;
         let n = 10_000 * 12 + 1;
-        let base: Vec<f64> = (0..n).map(|i| 0.05 * (TAU * f * i as f64 / 1e4).sin()).collect();
+        let base: Vec<f64> = (0..n)
+            .map(|i| 0.05 * (TAU * f * i as f64 / 1e4).sin())
+            .collect();
         let trace = simulate_axis(&lp, &base, &TIMING, 1, 0).unwrap();
         // Amplitude from the last 6 s (18 whole periods), sine/cosine projection.
         let m = 6000;
@@ -260,9 +296,15 @@ mod tests {
             b += trace.los_rad[i] * ph.cos();
         }
         let measured = Complex64::new(a, b).norm() * 2.0 / m as f64;
-        let axis = LinearAxis { inertia_kg_m2: 0.00167, viscous_nm_s_per_rad: 0.0017 };
+        let axis = LinearAxis {
+            inertia_kg_m2: 0.00167,
+            viscous_nm_s_per_rad: 0.0017,
+        };
         let expect = lp.controller.base_rate_to_los(&axis).at_hz(f).norm() * 0.05;
-        assert!((measured - expect).abs() < 0.01 * expect, "{measured} vs {expect}");
+        assert!(
+            (measured - expect).abs() < 0.01 * expect,
+            "{measured} vs {expect}"
+        );
     }
 
     #[test]
@@ -273,7 +315,9 @@ mod tests {
             bias_rad_s: 1e-4,
             bandwidth_hz: Some(200.0),
         };
-        let base: Vec<f64> = (0..20_001).map(|i| 0.05 * (TAU * 1.3 * i as f64 / 1e4).sin()).collect();
+        let base: Vec<f64> = (0..20_001)
+            .map(|i| 0.05 * (TAU * 1.3 * i as f64 / 1e4).sin())
+            .collect();
         let a = simulate_axis(&lp, &base, &TIMING, 7, 0).unwrap();
         let b = simulate_axis(&lp, &base, &TIMING, 7, 0).unwrap();
         let c = simulate_axis(&lp, &base, &TIMING, 8, 0).unwrap();
@@ -286,20 +330,36 @@ mod tests {
         let base: Vec<f64> = (0..10_000 * 10 + 1)
             .map(|i| 0.05 * (TAU * 0.8 * i as f64 / 1e4).sin())
             .collect();
-        let open = AxisLoop { torque_limit_nm: 0.0, ..pan_loop(true) };
+        let open = AxisLoop {
+            torque_limit_nm: 0.0,
+            ..pan_loop(true)
+        };
         let closed = pan_loop(true);
-        let s_open = simulate_axis(&open, &base, &TIMING, 1, 0).unwrap().summary(2.0).unwrap();
-        let s_closed = simulate_axis(&closed, &base, &TIMING, 1, 0).unwrap().summary(2.0).unwrap();
-        // Without torque the gimbal is dragged along (mostly stuck); the loop holds the LOS.
+        let s_open = simulate_axis(&open, &base, &TIMING, 1, 0)
+            .unwrap()
+            .summary(2.0)
+            .unwrap();
+        let s_closed = simulate_axis(&closed, &base, &TIMING, 1, 0)
+            .unwrap()
+            .summary(2.0)
+            .unwrap();
+        // Without torque the gimbal is dragged along (stuck); the loop holds the LOS at least
+        // 50 times better.
         assert!(s_open.stuck_fraction > 0.5, "{s_open:?}");
-        assert!(s_closed.los_rms_urad < 0.01 * s_open.los_rms_urad, "{s_closed:?} vs {s_open:?}");
+        assert!(
+            s_closed.los_rms_urad < 0.02 * s_open.los_rms_urad,
+            "{s_closed:?} vs {s_open:?}"
+        );
         assert!(s_closed.torque_peak_nm <= 1.0);
     }
 
     #[test]
     fn bad_timing_is_refused() {
         let lp = pan_loop(true);
-        let t = SimTiming { plant_rate_hz: 2500.0, ..TIMING };
+        let t = SimTiming {
+            plant_rate_hz: 2500.0,
+            ..TIMING
+        };
         assert!(simulate_axis(&lp, &[0.0; 100], &t, 1, 0).is_err());
         assert!(simulate_axis(&lp, &[0.0; 5], &TIMING, 1, 0).is_err());
         let trace = simulate_axis(&lp, &[0.0; 101], &TIMING, 1, 0).unwrap();

@@ -45,7 +45,10 @@ pub fn base_rate(
 }
 
 /// Simulate both axes of `config` under `profile`.
-pub fn run(config: &GimbalConfig, profile: &DisturbanceProfile) -> Result<Vec<AxisRun>, StabilizationError> {
+pub fn run(
+    config: &GimbalConfig,
+    profile: &DisturbanceProfile,
+) -> Result<Vec<AxisRun>, StabilizationError> {
     GimbalAxis::ALL
         .iter()
         .map(|&axis| {
@@ -59,7 +62,9 @@ pub fn run(config: &GimbalConfig, profile: &DisturbanceProfile) -> Result<Vec<Ax
                 16 + axis as u64,
             )?;
             let summary = trace.summary(config.simulation.settle_s)?;
-            let margins = config.loop_model(axis).margins(&config.axis(axis).controller);
+            let margins = config
+                .loop_model(axis)
+                .margins(&config.axis(axis).controller);
             Ok(AxisRun {
                 axis,
                 trace,

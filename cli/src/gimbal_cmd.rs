@@ -1,0 +1,378 @@
+//! `eots bode` and `eots simulate`: the controller shapes of Table 3 in frequency and in time
+//! (paper §2.3-2.4), on a gimbal configuration.
+
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use eots_core::controller::ControllerShape;
+use eots_core::gimbal_config::{GimbalAxis, GimbalConfig, shape_from_key};
+use eots_core::lti::{logspace_hz, low_frequency_type};
+use eots_core::profile::DisturbanceProfile;
+use eots_core::stabilization;
+use serde_json::json;
+
+use crate::args::{EMBEDDED_PAPER, ensure_parent};
+use crate::plot::{self, BodeCurve};
+
+/// The paper configuration, embedded so that `--config` can be left out.
+const PAPER_CONFIG: &str = include_str!("../../launch_configs/paper.yaml");
+
+/// A configuration and the disturbance profile it names.
+pub struct LoadedConfig {
+    pub config: GimbalConfig,
+    pub profile: DisturbanceProfile,
+    pub name: String,
+}
+
+/// Read `path` (or the embedded paper config) and its profile, relative to the config's folder;
+/// `embedded:paper`, and the embedded config's own `profiles/paper.yaml`, are the embedded
+/// paper profile.
+pub fn load_config(path: Option<&Path>) -> Result<LoadedConfig> {
+    let (text, name, dir) = match path {
+        None => (
+            PAPER_CONFIG.to_string(),
+            "embedded:launch_configs/paper.yaml".to_string(),
+            None,
+        ),
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .with_context(|| format!("{}: cannot read config", p.display()))?,
+            p.display().to_string(),
+            Some(p.parent().unwrap_or(Path::new(".")).to_path_buf()),
+        ),
+    };
+    let config = GimbalConfig::from_yaml(&text).with_context(|| name.clone())?;
+    let wanted = config.disturbance.profile.as_str();
+    let profile = match (&dir, wanted) {
+        (_, EMBEDDED_PAPER) | (None, _) => eots_core::paper::paper_profile(),
+        (Some(dir), file) => {
+            let p = dir.join(file);
+            let text = std::fs::read_to_string(&p).with_context(|| {
+                format!("{name}: disturbance.profile: cannot read {}", p.display())
+            })?;
+            DisturbanceProfile::from_yaml(&text).with_context(|| p.display().to_string())?
+        }
+    };
+    Ok(LoadedConfig {
+        config,
+        profile,
+        name,
+    })
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum AxisArg {
+    Pan,
+    Tilt,
+}
+
+fn axes(arg: Option<AxisArg>) -> Vec<GimbalAxis> {
+    match arg {
+        None => GimbalAxis::ALL.to_vec(),
+        Some(AxisArg::Pan) => vec![GimbalAxis::Pan],
+        Some(AxisArg::Tilt) => vec![GimbalAxis::Tilt],
+    }
+}
+
+#[derive(Args)]
+pub struct BodeArgs {
+    /// Gimbal configuration YAML (default: the embedded launch_configs/paper.yaml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Only this axis.
+    #[arg(long, value_enum)]
+    pub axis: Option<AxisArg>,
+    /// Write a PNG: |θ_LOS/T_d| and phase of the five shapes (the paper's Figure 6).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Print one JSON object on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run_bode(args: &BodeArgs) -> Result<()> {
+    let loaded = load_config(args.config.as_deref())?;
+    let cfg = &loaded.config;
+    let freqs = logspace_hz(1e-2, cfg.loop_rate_hz / 2.0, 50);
+    let mut out = BTreeMap::new();
+    let mut groups = Vec::new();
+    let mut curves_data: Vec<(GimbalAxis, ControllerShape, Vec<f64>, Vec<f64>)> = Vec::new();
+    for axis in axes(args.axis) {
+        let linear = cfg.linear_axis(axis);
+        let model = cfg.loop_model(axis);
+        let mut controllers = BTreeMap::new();
+        for shape in ControllerShape::ALL {
+            let design = eots_core::controller::RateController {
+                shape,
+                ..cfg.axis(axis).controller
+            };
+            let tf = design.disturbance_to_los(&linear);
+            let m = model.margins(&design);
+            let ty = low_frequency_type(|f| tf.at_hz(f), m.crossover_hz.max(1.0));
+            controllers.insert(
+                shape.key(),
+                json!({
+                    "num": tf.num, "den": tf.den, "type": ty,
+                    "gain_margin_db": m.gain_margin_db, "phase_margin_deg": m.phase_margin_deg,
+                    "crossover_hz": m.crossover_hz, "peak_sensitivity": m.peak_sensitivity,
+                }),
+            );
+            let response: Vec<_> = freqs.iter().map(|&f| tf.at_hz(f)).collect();
+            let mag = response.iter().map(|v| 20.0 * v.norm().log10()).collect();
+            let phase = response.iter().map(|v| v.arg() * 180.0 / PI).collect();
+            curves_data.push((axis, shape, mag, phase));
+        }
+        out.insert(axis.name(), json!({ "controllers": controllers }));
+    }
+    if let Some(path) = &args.plot {
+        for axis in axes(args.axis) {
+            let curves: Vec<BodeCurve> = curves_data
+                .iter()
+                .filter(|(a, ..)| *a == axis)
+                .enumerate()
+                .map(|(i, (_, shape, mag, phase))| BodeCurve {
+                    label: shape.paper_name(),
+                    f_hz: &freqs,
+                    magnitude_db: mag,
+                    phase_deg: phase,
+                    color: plot::PALETTE[i % plot::PALETTE.len()],
+                })
+                .collect();
+            groups.push((axis.name(), curves));
+        }
+        plot::draw_bode(
+            &ensure_parent(path)?,
+            &format!(
+                "Disturbance response θ_LOS/T_d of the Table 3 shapes ({})",
+                loaded.name
+            ),
+            &groups,
+        )?;
+    }
+    let report = json!({ "config": loaded.name, "axes": out });
+    if args.json {
+        println!("{report}");
+        return Ok(());
+    }
+    for (axis, v) in &out {
+        println!(
+            "{axis} (discrete loop at {} Hz, {} sample delay)",
+            cfg.loop_rate_hz, cfg.delay_samples
+        );
+        let rows: Vec<Vec<String>> = ControllerShape::ALL
+            .iter()
+            .map(|s| {
+                let c = &v["controllers"][s.key()];
+                let f = |k: &str| {
+                    c[k].as_f64()
+                        .map_or("inf".to_string(), |x| format!("{x:.2}"))
+                };
+                vec![
+                    s.paper_name().to_string(),
+                    format!(
+                        "{}/{}",
+                        c["num"].as_array().map_or(0, |a| a.len() - 1),
+                        c["den"].as_array().map_or(0, |a| a.len() - 1)
+                    ),
+                    c["type"].to_string(),
+                    f("gain_margin_db"),
+                    f("phase_margin_deg"),
+                    f("crossover_hz"),
+                ]
+            })
+            .collect();
+        print!(
+            "{}",
+            crate::table::render(
+                &[
+                    "controller",
+                    "num/den order",
+                    "type",
+                    "gain_margin_db",
+                    "phase_margin_deg",
+                    "crossover_hz"
+                ],
+                &rows
+            )
+        );
+    }
+    if let Some(p) = &args.plot {
+        println!("plot written to {}", p.display());
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// Gimbal configuration YAML (default: the embedded launch_configs/paper.yaml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Controller shape on both axes instead of the configured one: p, pi, pi_lpf, pi_lead, pi_lpf_lead.
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Simulated time, s (default: the config's).
+    #[arg(long = "duration", value_name = "S")]
+    pub duration_s: Option<f64>,
+    /// Seed of the disturbance phases and the gyro noise (default: the config's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Write the run at the loop rate as CSV (t_s, then per axis LOS, rate, torque, friction, base rate).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write a PNG of the LOS angle against time per axis (the paper's Figure 9).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Print one JSON object on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
+    let mut loaded = load_config(args.config.as_deref())?;
+    let cfg = &mut loaded.config;
+    if let Some(name) = &args.controller {
+        let Some(shape) = shape_from_key(name) else {
+            bail!("--controller '{name}': expected one of p, pi, pi_lpf, pi_lead, pi_lpf_lead");
+        };
+        for axis in GimbalAxis::ALL {
+            cfg.axis_mut(axis).controller.shape = shape;
+        }
+    }
+    if let Some(d) = args.duration_s {
+        cfg.simulation.duration_s = d;
+    }
+    if let Some(seed) = args.seed {
+        cfg.simulation.seed = seed;
+        cfg.disturbance.seed = seed;
+    }
+    cfg.validate().with_context(|| loaded.name.clone())?;
+    if let Some(out) = args
+        .out
+        .as_ref()
+        .filter(|o| o.extension().and_then(|e| e.to_str()) != Some("csv"))
+    {
+        bail!(
+            "{}: simulation output is written as .csv (MCAP recording of runs comes with the ROS 2 nodes)",
+            out.display()
+        );
+    }
+    let runs = stabilization::run(cfg, &loaded.profile)?;
+    if let Some(out) = &args.out {
+        let mut text = String::from("t_s");
+        for r in &runs {
+            let a = r.axis.name();
+            text.push_str(&format!(
+                ",{a}_los_rad,{a}_rate_rad_s,{a}_torque_nm,{a}_friction_nm,{a}_base_rate_rad_s"
+            ));
+        }
+        text.push('\n');
+        for i in 0..runs[0].trace.los_rad.len() {
+            text.push_str(&format!("{}", i as f64 / cfg.loop_rate_hz));
+            for r in &runs {
+                let t = &r.trace;
+                text.push_str(&format!(
+                    ",{},{},{},{},{}",
+                    t.los_rad[i],
+                    t.rate_rad_s[i],
+                    t.torque_nm[i],
+                    t.friction_nm[i],
+                    t.base_rate_rad_s[i]
+                ));
+            }
+            text.push('\n');
+        }
+        std::fs::write(ensure_parent(out)?, text)
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    if let Some(path) = &args.plot {
+        let los: Vec<Vec<f64>> = runs
+            .iter()
+            .map(|r| r.trace.los_rad.iter().map(|v| v * 1e6).collect())
+            .collect();
+        let rows: Vec<(&str, &[f64], f64)> = runs
+            .iter()
+            .zip(&los)
+            .map(|(r, l)| (r.axis.name(), l.as_slice(), cfg.loop_rate_hz))
+            .collect();
+        plot::draw_los(
+            &ensure_parent(path)?,
+            &format!("LOS response ({})", loaded.name),
+            &rows,
+        )?;
+    }
+    let shape = cfg.pan.controller.shape;
+    let axes_json: BTreeMap<&str, serde_json::Value> = runs
+        .iter()
+        .map(|r| {
+            let s = &r.summary;
+            (
+                r.axis.name(),
+                json!({
+                    "los_rms_urad": s.los_rms_urad, "los_peak_urad": s.los_peak_urad,
+                    "torque_rms_nm": s.torque_rms_nm, "torque_peak_nm": s.torque_peak_nm,
+                    "disturbance_rms_rad_s": s.disturbance_rms_rad_s,
+                    "stuck_fraction": s.stuck_fraction,
+                    "gain_margin_db": r.margins.gain_margin_db,
+                    "phase_margin_deg": r.margins.phase_margin_deg,
+                    "crossover_hz": r.margins.crossover_hz,
+                    "base_axis": cfg.axis(r.axis).base_axis.name(),
+                }),
+            )
+        })
+        .collect();
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "config": loaded.name, "controller": shape.key(),
+                "duration_s": cfg.simulation.duration_s, "settle_s": cfg.simulation.settle_s,
+                "seed": cfg.simulation.seed, "axes": axes_json,
+            })
+        );
+        return Ok(());
+    }
+    println!(
+        "{} on {}: {:.1} s ({:.1} s settling left out), seed {}",
+        shape.paper_name(),
+        loaded.name,
+        cfg.simulation.duration_s,
+        cfg.simulation.settle_s,
+        cfg.simulation.seed
+    );
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let s = &r.summary;
+            vec![
+                format!("{} <- {}", r.axis.name(), cfg.axis(r.axis).base_axis.name()),
+                format!("{:.4}", s.disturbance_rms_rad_s),
+                format!("{:.1}", s.los_rms_urad),
+                format!("{:.1}", s.los_peak_urad),
+                format!("{:.5}", s.torque_rms_nm),
+                format!("{:.5}", s.torque_peak_nm),
+                format!("{:.2}", r.margins.gain_margin_db),
+                format!("{:.1}", r.margins.phase_margin_deg),
+            ]
+        })
+        .collect();
+    print!(
+        "{}",
+        crate::table::render(
+            &[
+                "axis",
+                "disturbance_rms_rad_s",
+                "los_rms_urad",
+                "los_peak_urad",
+                "torque_rms_nm",
+                "torque_peak_nm",
+                "gain_margin_db",
+                "phase_margin_deg"
+            ],
+            &rows
+        )
+    );
+    Ok(())
+}

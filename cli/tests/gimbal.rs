@@ -1,0 +1,158 @@
+//! `eots bode` and `eots simulate` on the paper configuration (paper §2.3-2.4).
+
+mod common;
+
+use common::{assert_refused, json};
+use eots_testkit::{scratch_dir, workspace_root};
+
+#[test]
+fn bode_reports_table3_orders_types_and_margins() {
+    let out = json(&["bode", "--json"]);
+    let expected = [
+        ("p", 0, 2, 1),
+        ("pi", 0, 2, 2),
+        ("pi_lpf", 1, 3, 3),
+        ("pi_lead", 1, 3, 2),
+        ("pi_lpf_lead", 2, 4, 3),
+    ];
+    for axis in ["pan", "tilt"] {
+        for (key, n, d, ty) in expected {
+            let c = &out["axes"][axis]["controllers"][key];
+            assert_eq!(c["num"].as_array().unwrap().len() - 1, n, "{axis} {key}");
+            assert_eq!(c["den"].as_array().unwrap().len() - 1, d, "{axis} {key}");
+            assert_eq!(c["type"], ty, "{axis} {key}");
+            assert!(c["crossover_hz"].as_f64().unwrap() > 1.0);
+        }
+        let chosen = &out["axes"][axis]["controllers"]["pi_lpf_lead"];
+        assert!(chosen["gain_margin_db"].as_f64().unwrap() >= 6.0, "{axis}");
+        assert!(
+            chosen["phase_margin_deg"].as_f64().unwrap() >= 40.0,
+            "{axis}"
+        );
+    }
+    let only = json(&["bode", "--axis", "tilt", "--json"]);
+    assert!(only["axes"]["pan"].is_null() && only["axes"]["tilt"].is_object());
+}
+
+#[test]
+fn paper_config_meets_table5_with_margins_and_torque_limit() {
+    let out = json(&["simulate", "--json"]);
+    assert_eq!(out["controller"], "pi_lpf_lead");
+    let config =
+        std::fs::read_to_string(workspace_root().join("launch_configs/paper.yaml")).unwrap();
+    let cfg = eots_core::gimbal_config::GimbalConfig::from_yaml(&config).unwrap();
+    for (axis, table5_urad, table2_rms) in [("pan", 46.0, 0.0559), ("tilt", 107.0, 0.126)] {
+        let a = &out["axes"][axis];
+        let los = a["los_rms_urad"].as_f64().unwrap();
+        assert!(los <= table5_urad, "{axis}: {los} µrad");
+        assert!(a["gain_margin_db"].as_f64().unwrap() >= 6.0);
+        assert!(a["phase_margin_deg"].as_f64().unwrap() >= 40.0);
+        let limit = match axis {
+            "pan" => cfg.pan.actuator.torque_limit_nm,
+            _ => cfg.tilt.actuator.torque_limit_nm,
+        };
+        assert!(a["torque_peak_nm"].as_f64().unwrap() < limit);
+        let d = a["disturbance_rms_rad_s"].as_f64().unwrap();
+        assert!(
+            (d / table2_rms - 1.0).abs() < 0.02,
+            "{axis}: disturbance {d}"
+        );
+    }
+}
+
+#[test]
+fn the_shapes_rank_as_the_paper_finds() {
+    let los = |c: &str| {
+        let out = json(&["simulate", "--controller", c, "--duration", "20", "--json"]);
+        out["axes"]["tilt"]["los_rms_urad"].as_f64().unwrap()
+    };
+    let (p, pi_lpf_lead) = (los("p"), los("pi_lpf_lead"));
+    // Type 1 (P) lets the LOS wander; the selected PI(LPF) LEAD holds it best.
+    assert!(p > 10.0 * pi_lpf_lead, "{p} vs {pi_lpf_lead}");
+    for c in ["pi", "pi_lpf", "pi_lead"] {
+        assert!(los(c) > pi_lpf_lead, "{c}");
+    }
+}
+
+#[test]
+fn simulation_is_bit_reproducible_and_seeded() {
+    let dir = scratch_dir("simulate_seed");
+    let run = |seed: &str, name: &str| {
+        let p = dir.join(name);
+        json(&[
+            "simulate".as_ref(),
+            "--duration".as_ref(),
+            "7".as_ref(),
+            "--seed".as_ref(),
+            seed.as_ref(),
+            "--out".as_ref(),
+            p.as_os_str(),
+            "--json".as_ref(),
+        ]);
+        std::fs::read(p).unwrap()
+    };
+    assert_eq!(run("4", "a.csv"), run("4", "b.csv"));
+    assert_ne!(run("4", "a.csv"), run("5", "c.csv"));
+}
+
+#[test]
+fn bad_configs_are_refused_naming_the_field() {
+    let dir = scratch_dir("bad_config");
+    let good = std::fs::read_to_string(workspace_root().join("launch_configs/paper.yaml")).unwrap();
+    let cases = [
+        (
+            "inertia.yaml",
+            good.replacen("inertia_kg_m2: 0.001670", "inertia_kg_m2: -1.0", 1),
+            "pan.plant.inertia_kg_m2",
+        ),
+        (
+            "rates.yaml",
+            good.replace("plant_rate_hz: 10000.0", "plant_rate_hz: 2500.0"),
+            "plant_rate_hz",
+        ),
+        (
+            "lead.yaml",
+            good.replacen("lead_pole_hz: 60.0", "lead_pole_hz: 10.0", 1),
+            "pan.controller.lead_pole_hz",
+        ),
+        (
+            "shape.yaml",
+            good.replacen("shape: pi_lpf_lead", "shape: pid", 1),
+            "pid",
+        ),
+        (
+            "unknown.yaml",
+            good.replace("loop_rate_hz: 1000.0", "loop_rate_hz: 1000.0\nloop_hz: 5"),
+            "loop_hz",
+        ),
+        (
+            "friction.yaml",
+            good.replacen("coulomb_nm: 0.00144", "coulomb_nm: 0.01", 1),
+            "pan.plant.friction.coulomb_nm",
+        ),
+    ];
+    for (file, text, needle) in cases {
+        let p = dir.join(file);
+        std::fs::write(&p, text).unwrap();
+        let args = [
+            "simulate".to_string(),
+            "--config".into(),
+            p.display().to_string(),
+        ];
+        assert_refused(&args, &[file, needle]);
+    }
+    // The shipped config next to its profile loads from its folder.
+    let shipped = workspace_root().join("launch_configs/paper.yaml");
+    let out = json(&[
+        "simulate".as_ref(),
+        "--config".as_ref(),
+        shipped.as_os_str(),
+        "--duration".as_ref(),
+        "6".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert!(out["axes"]["pan"]["los_rms_urad"].as_f64().unwrap() > 0.0);
+    assert_refused(&["simulate", "--controller", "pid"], &["pid"]);
+    assert_refused(&["simulate", "--duration", "2"], &["settle_s"]);
+    assert_refused(&["simulate", "--out", "run.wav"], &["run.wav"]);
+}
