@@ -82,7 +82,8 @@ pub fn draw_figure(path: &Path, title: &str, rows: &[AxisRow]) -> Result<()> {
             .fold(0.0f64, |a, v| a.max(v.abs()))
             .max(1e-9);
         for (trace, area) in row.traces.iter().zip(panels) {
-            draw_time(area, row.axis, trace, peak).map_err(&err)?;
+            let caption = format!("{} angular rate: {}", row.axis, trace.label);
+            draw_time(area, &caption, "rate [rad/s]", trace, peak).map_err(&err)?;
         }
         draw_spectrum(&panels[cols - 1], row).map_err(&err)?;
     }
@@ -109,18 +110,17 @@ fn envelope(samples: &[f64], rate_hz: f64, columns: usize) -> Vec<(f64, f64)> {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
+/// One signal against time, y from −peak to +peak.
 fn draw_time(
     area: &Area,
-    axis: &str,
+    caption: &str,
+    y_desc: &str,
     trace: &Trace,
     peak: f64,
 ) -> Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>> {
     let duration = (trace.samples.len() as f64 / trace.sample_rate_hz).max(1e-3);
     let mut chart = ChartBuilder::on(area)
-        .caption(
-            format!("{axis} angular rate: {}", trace.label),
-            (FAMILY, 18),
-        )
+        .caption(caption, (FAMILY, 18))
         .margin(8)
         .x_label_area_size(36)
         .y_label_area_size(64)
@@ -128,7 +128,7 @@ fn draw_time(
     chart
         .configure_mesh()
         .x_desc("time [s]")
-        .y_desc("rate [rad/s]")
+        .y_desc(y_desc)
         .label_style((FAMILY, 13))
         .draw()?;
     chart.draw_series(LineSeries::new(
@@ -325,7 +325,7 @@ pub fn draw_los(path: &Path, title: &str, rows: &[(&str, &[f64], f64)]) -> Resul
     let cells = root.split_evenly((rows.len().max(1), 1));
     for ((name, los_urad, rate_hz), area) in rows.iter().zip(&cells) {
         let trace = Trace {
-            label: "LOS [µrad]",
+            label: "LOS",
             samples: los_urad,
             sample_rate_hz: *rate_hz,
             color: RAW,
@@ -334,27 +334,14 @@ pub fn draw_los(path: &Path, title: &str, rows: &[(&str, &[f64], f64)]) -> Resul
             .iter()
             .fold(0.0f64, |a, v| a.max(v.abs()))
             .max(1e-9);
-        let duration = (los_urad.len() as f64 / rate_hz).max(1e-3);
-        let mut chart = ChartBuilder::on(area)
-            .caption(format!("{name} LOS angle"), (FAMILY, 18))
-            .margin(8)
-            .x_label_area_size(36)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0.0..duration, -peak * 1.05..peak * 1.05)
-            .map_err(&err)?;
-        chart
-            .configure_mesh()
-            .x_desc("time [s]")
-            .y_desc("θ_LOS [µrad]")
-            .label_style((FAMILY, 13))
-            .draw()
-            .map_err(&err)?;
-        chart
-            .draw_series(LineSeries::new(
-                envelope(trace.samples, trace.sample_rate_hz, 3000),
-                trace.color,
-            ))
-            .map_err(&err)?;
+        draw_time(
+            area,
+            &format!("{name} LOS angle"),
+            "θ_LOS [µrad]",
+            &trace,
+            peak,
+        )
+        .map_err(&err)?;
     }
     root.present().map_err(&err)?;
     Ok(())

@@ -8,12 +8,14 @@
 //! gives the same bits.
 
 use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::RateController;
 use crate::plant::{AxisPlant, AxisState};
 use crate::rate_loop::DiscreteRateController;
+use crate::stats::rms;
+use crate::synth::unit_interval;
 
 /// The payload gyro that closes the rate loop.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -104,9 +106,10 @@ pub struct AxisSummary {
 }
 
 fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
-    // Box-Muller with the portable libm, so the noise is the same on every machine.
-    let u1 = ((rng.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
-    let u2 = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+    // Box-Muller with the portable libm, so the noise is the same on every machine; 1 - u keeps
+    // the logarithm's argument in (0, 1].
+    let u1 = 1.0 - unit_interval(rng);
+    let u2 = unit_interval(rng);
     libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(std::f64::consts::TAU * u2)
 }
 
@@ -193,10 +196,6 @@ pub fn simulate_axis(
         trace.stuck.push(state.stuck);
     }
     Ok(trace)
-}
-
-fn rms(x: &[f64]) -> f64 {
-    crate::stats::rms(x)
 }
 
 fn peak(x: &[f64]) -> f64 {

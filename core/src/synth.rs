@@ -58,10 +58,15 @@ pub struct Synthesized {
 /// the inverse FFT is made long enough to provide them, then cut to the requested length.
 pub const MIN_LINES_PER_BAND: f64 = 8.0;
 
-/// Phase uniform in [0, 2π) from the top 53 bits of one draw: explicit, so that it cannot change
-/// with the `rand` crate's float conversion.
+/// Uniform in [0, 1) from the top 53 bits of one draw: explicit, so that it cannot change with
+/// the `rand` crate's float conversion.
+pub(crate) fn unit_interval(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// Phase uniform in [0, 2π).
 fn random_phase(rng: &mut ChaCha8Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64) * TAU
+    unit_interval(rng) * TAU
 }
 
 fn axis_rng(seed: u64, stream: u64) -> ChaCha8Rng {
