@@ -32,6 +32,7 @@ pub mod bands;
 pub mod combine;
 pub mod controller;
 pub mod gimbal_config;
+pub mod identify;
 pub mod lti;
 pub mod paper;
 pub mod plant;
