@@ -79,9 +79,28 @@ def main():
                            check=True, capture_output=True, text=True)
         decode = json.loads(r.stdout)
 
+    # Stabilization loop speed; and the same duration of the linear disturbance response
+    # (continuous θ/ω_base of the paper config, viscous friction only) by scipy.signal.lsim.
+    r = subprocess.run([REL / "examples" / "sim_speed", ROOT / "launch_configs" / "paper.yaml", "60"],
+                       check=True, capture_output=True, text=True)
+    sim = json.loads(r.stdout)
+    bode = json.loads(subprocess.run([REL / "eots", "bode", "--json"], check=True,
+                                     capture_output=True, text=True).stdout)
+    t = np.arange(int(60 * 10_000) + 1) / 10_000.0
+    u = 0.05 * np.sin(2 * np.pi * 3.0 * t)
+    lsim_s = 0.0
+    for axis in ["pan", "tilt"]:
+        c = bode["axes"][axis]["controllers"]["pi_lpf_lead"]
+        tf = scipy.signal.lti(np.array(c["num"]) * 0.0017, c["den"])
+        t0 = time.perf_counter()
+        scipy.signal.lsim(tf, u, t)
+        lsim_s += time.perf_counter() - t0
+    sim["scipy_lsim_linear_two_axes_s"] = lsim_s
+    sim["eots_loop_vs_lsim"] = lsim_s / sim["loop_s"]
+
     result = {
         "scipy_version": scipy.__version__, "numpy_version": np.__version__,
-        "cpus": os.cpu_count(), "psd": psd,
+        "cpus": os.cpu_count(), "psd": psd, "simulation": sim,
         "mcap_imu_decode": {**decode, "bag": "eots synth 600 s at 1 kHz (600000 Imu messages, zstd)"},
     }
     if a.json:
@@ -95,6 +114,10 @@ def main():
         print(f"  {p['nperseg']:>8}  {p['scipy_seconds']*1e3:>9.1f}  {p['eots_seconds']*1e3:>8.1f}"
               f"  {p['speedup']:>6.1f}x  {p['max_relative_difference']:.1e}"
               f"{'' if p['equal_within_1e-9'] else '  NOT EQUAL within 1e-9'}")
+    print(f"Two-axis stabilization loop (1 kHz control, 10 kHz stick-slip plant), 60 s: "
+          f"{sim['loop_s']*1e3:.0f} ms = {sim['loop_realtime_factor']:.0f}x real time "
+          f"(disturbance synthesis {sim['synthesis_s']*1e3:.0f} ms apart); scipy.signal.lsim of "
+          f"the linear response alone: {lsim_s*1e3:.0f} ms ({sim['eots_loop_vs_lsim']:.1f}x our loop)")
     print(f"MCAP Imu decoding: {decode['messages']} messages in {decode['seconds']*1e3:.1f} ms "
           f"= {decode['messages_per_s']/1e6:.2f} M messages/s")
 

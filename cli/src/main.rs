@@ -6,6 +6,7 @@
 mod args;
 mod demo_cmd;
 mod gimbal_cmd;
+mod identify_cmd;
 mod info_cmd;
 mod paper_cmd;
 mod plot;
@@ -13,6 +14,7 @@ mod progress;
 mod standardize_cmd;
 mod synth_cmd;
 mod table;
+mod tune_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -45,6 +47,10 @@ enum Command {
     Bode(gimbal_cmd::BodeArgs),
     /// Simulate the stabilized pan/tilt gimbal under the standardized disturbance (LOS in µrad).
     Simulate(gimbal_cmd::SimulateArgs),
+    /// Identify inertia and friction from a motor experiment (Eqs. 4-5, least squares).
+    Identify(identify_cmd::IdentifyArgs),
+    /// Tune the controllers for the least LOS jitter within margin and torque limits.
+    Tune(tune_cmd::TuneArgs),
 }
 
 fn main() {
@@ -80,6 +86,8 @@ fn main() {
         Command::PaperProfile(a) => paper_cmd::run(&a),
         Command::Bode(a) => gimbal_cmd::run_bode(&a),
         Command::Simulate(a) => gimbal_cmd::run_simulate(&a),
+        Command::Identify(a) => identify_cmd::run(&a),
+        Command::Tune(a) => tune_cmd::run(&a),
     };
     if let Err(e) = result {
         eprintln!("eots: error: {}", one_line(&e));

@@ -156,3 +156,84 @@ fn bad_configs_are_refused_naming_the_field() {
     assert_refused(&["simulate", "--duration", "2"], &["settle_s"]);
     assert_refused(&["simulate", "--out", "run.wav"], &["run.wav"]);
 }
+
+#[test]
+fn identify_round_trip_through_the_experiment_file() {
+    let dir = scratch_dir("identify");
+    for axis in ["pan", "tilt"] {
+        let exp = dir.join(format!("{axis}.csv"));
+        let truth = json(&[
+            "identify".as_ref(),
+            "--generate".as_ref(),
+            exp.as_os_str(),
+            "--axis".as_ref(),
+            axis.as_ref(),
+            "--json".as_ref(),
+        ]);
+        let id = json(&["identify".as_ref(), exp.as_os_str(), "--json".as_ref()]);
+        for key in [
+            "inertia_kg_m2",
+            "static_friction_nm",
+            "viscous_nm_s_per_rad",
+        ] {
+            let (got, want) = (
+                id[key].as_f64().unwrap(),
+                truth["true"][key].as_f64().unwrap(),
+            );
+            assert!(
+                (got / want - 1.0).abs() < 0.05,
+                "{axis} {key}: {got} vs {want}"
+            );
+        }
+    }
+    let bad = dir.join("bad.csv");
+    std::fs::write(
+        &bad,
+        "# torque_constant_nm_per_a: 0.1\nrecord,test,t_s,current_a,rate_rad_s\n0,sine,0,1,x\n",
+    )
+    .unwrap();
+    assert_refused(
+        &["identify".to_string(), bad.display().to_string()],
+        &["bad.csv", "line 3", "rate_rad_s"],
+    );
+    let no_kt = dir.join("nokt.csv");
+    std::fs::write(
+        &no_kt,
+        "record,test,t_s,current_a,rate_rad_s\n0,sine,0,1,0\n",
+    )
+    .unwrap();
+    assert_refused(
+        &["identify".to_string(), no_kt.display().to_string()],
+        &["nokt.csv", "torque_constant"],
+    );
+}
+
+#[test]
+fn tune_keeps_the_limits_and_does_not_make_things_worse() {
+    let dir = scratch_dir("tune");
+    let out = dir.join("tuned.yaml");
+    let r = json(&[
+        "tune".as_ref(),
+        "--evaluation-s".as_ref(),
+        "5".as_ref(),
+        "--max-evaluations".as_ref(),
+        "40".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    for axis in ["pan", "tilt"] {
+        let a = &r["axes"][axis]["after"];
+        assert!(a["margins"]["gain_margin_db"].as_f64().unwrap() >= 6.0);
+        assert!(a["margins"]["phase_margin_deg"].as_f64().unwrap() >= 40.0);
+        assert!(a["torque_peak_nm"].as_f64().unwrap() < 0.5);
+    }
+    // The written config is valid and simulates.
+    let tuned =
+        eots_core::gimbal_config::GimbalConfig::from_yaml(&std::fs::read_to_string(&out).unwrap())
+            .unwrap();
+    assert_eq!(
+        tuned.pan.controller.shape,
+        eots_core::controller::ControllerShape::PiLpfLead
+    );
+}

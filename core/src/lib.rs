@@ -46,3 +46,4 @@ pub mod stabilization;
 pub mod standardize;
 pub mod stats;
 pub mod synth;
+pub mod tune;

@@ -56,7 +56,8 @@ impl AxisPlant {
     }
 
     /// Advance `dt` seconds with the motor torque held at `torque_nm` and the base rate moving
-    /// linearly from `base0_rad_s` to `base1_rad_s` (RK4 in slip, exact in stick).
+    /// linearly from `base0_rad_s` to `base1_rad_s`. Both modes are integrated exactly; the only
+    /// approximation is that a stick/slip transition takes effect at the end of the step.
     pub fn step(
         &self,
         state: &mut AxisState,
@@ -84,19 +85,23 @@ impl AxisPlant {
         } else {
             (-hold).signum()
         };
-        let accel = |t: f64, w: f64| {
-            let base = base0_rad_s + base_accel * t;
-            (torque_nm + self.slip_friction(w - base, sign)) / j
+        // Within the step the slip dynamics are linear, ω' = −α ω + α ω_base(t) + u with
+        // α = c/J, u = (T − F_c·sign)/J and ω_base linear in t: solved exactly.
+        let alpha = self.friction.viscous_nm_s_per_rad / j;
+        let u = (torque_nm - self.friction.coulomb_nm * sign) / j;
+        let w0 = state.rate_rad_s;
+        let (w1, angle_step) = if alpha * dt > 1e-12 {
+            // ω(t) = p0 + a·t + (ω0 − p0)·e^{−αt}, p0 = ω_base(0) + (u − a)/α.
+            let p0 = base0_rad_s + (u - base_accel) / alpha;
+            let decay = (-alpha * dt).exp();
+            let w1 = p0 + base_accel * dt + (w0 - p0) * decay;
+            let angle = p0 * dt + 0.5 * base_accel * dt * dt + (w0 - p0) * (1.0 - decay) / alpha;
+            (w1, angle)
+        } else {
+            // No viscous friction: constant acceleration u.
+            (w0 + u * dt, w0 * dt + 0.5 * u * dt * dt)
         };
-        let w = state.rate_rad_s;
-        let k1 = accel(0.0, w);
-        let k2 = accel(0.5 * dt, w + 0.5 * dt * k1);
-        let k3 = accel(0.5 * dt, w + 0.5 * dt * k2);
-        let k4 = accel(dt, w + dt * k3);
-        let w1 = w + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        // θ' = ω, integrated with the same stages (ω at the stage points).
-        let (a1, a2, a3, a4) = (w, w + 0.5 * dt * k1, w + 0.5 * dt * k2, w + dt * k3);
-        state.angle_rad += dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+        state.angle_rad += angle_step;
         state.rate_rad_s = w1;
         let v1 = w1 - base1_rad_s;
         if v1 == 0.0 || v1.signum() != sign {

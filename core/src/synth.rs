@@ -107,6 +107,9 @@ pub fn synthesize(
     })
 }
 
+/// Samples between exact re-evaluations of each sine in [`sum_of_sines`].
+const ANCHOR_BLOCK: usize = 1024;
+
 /// Eq. 3: `S(t) = Σ A_n sin(2π f_n t + c_n)`.
 fn sum_of_sines(bands: &[BandPower], n: usize, rate_hz: f64, rng: &mut ChaCha8Rng) -> Synthesized {
     let nyquist = rate_hz / 2.0;
@@ -122,8 +125,17 @@ fn sum_of_sines(bands: &[BandPower], n: usize, rate_hz: f64, rng: &mut ChaCha8Rn
         }
         let w = TAU * band.representative_hz / rate_hz;
         let a = band.amplitude_peak_rad_s;
-        for (i, s) in samples.iter_mut().enumerate() {
-            *s += a * libm::sin(w * i as f64 + phase);
+        // The sine advances by a fixed rotation per sample: a complex multiply instead of a
+        // libm call, re-anchored on exact libm values every block so rounding cannot build
+        // up (plain IEEE arithmetic: the same bits on every machine).
+        let (step_sin, step_cos) = (libm::sin(w), libm::cos(w));
+        for (block, chunk) in samples.chunks_mut(ANCHOR_BLOCK).enumerate() {
+            let phase0 = w * (block * ANCHOR_BLOCK) as f64 + phase;
+            let (mut s, mut c) = (libm::sin(phase0), libm::cos(phase0));
+            for out in chunk {
+                *out += a * s;
+                (s, c) = (s * step_cos + c * step_sin, c * step_cos - s * step_sin);
+            }
         }
     }
     Synthesized {
