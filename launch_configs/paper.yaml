@@ -15,6 +15,9 @@ simulation:
   duration_s: 60.0
   settle_s: 5.0
   seed: 1
+  # LOS jitter is measured above 1 Hz: below it the tracker holds the LOS, and the gyro's angle
+  # random walk would grow with the run length.
+  jitter_highpass_hz: 1.0
 pan:
   base_axis: yaw
   plant:
@@ -27,7 +30,7 @@ pan:
     torque_limit_nm: 0.5
     torque_constant_nm_per_a: 0.1
   gyro:
-    noise_density_rad_s_sqrt_hz: 0.0
+    noise_density_rad_s_sqrt_hz: 1.4e-4 # tactical MEMS (ADIS16470 class: 0.008 deg/s/sqrt(Hz))
     bias_rad_s: 0.0
     bandwidth_hz: 400.0
   controller:
@@ -49,7 +52,7 @@ tilt:
     torque_limit_nm: 0.5
     torque_constant_nm_per_a: 0.1
   gyro:
-    noise_density_rad_s_sqrt_hz: 0.0
+    noise_density_rad_s_sqrt_hz: 1.4e-4 # tactical MEMS (ADIS16470 class: 0.008 deg/s/sqrt(Hz))
     bias_rad_s: 0.0
     bandwidth_hz: 400.0
   controller:

@@ -312,6 +312,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                 r.axis.name(),
                 json!({
                     "los_rms_urad": s.los_rms_urad, "los_peak_urad": s.los_peak_urad,
+                    "los_rms_wideband_urad": s.los_rms_wideband_urad, "los_mean_urad": s.los_mean_urad,
+                    "jitter_highpass_hz": cfg.simulation.jitter_highpass_hz,
                     "torque_rms_nm": s.torque_rms_nm, "torque_peak_nm": s.torque_peak_nm,
                     "disturbance_rms_rad_s": s.disturbance_rms_rad_s,
                     "stuck_fraction": s.stuck_fraction,

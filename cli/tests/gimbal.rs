@@ -67,8 +67,9 @@ fn the_shapes_rank_as_the_paper_finds() {
         out["axes"]["tilt"]["los_rms_urad"].as_f64().unwrap()
     };
     let (p, pi_lpf_lead) = (los("p"), los("pi_lpf_lead"));
-    // Type 1 (P) lets the LOS wander; the selected PI(LPF) LEAD holds it best.
-    assert!(p > 10.0 * pi_lpf_lead, "{p} vs {pi_lpf_lead}");
+    // Type 1 (P) lets the LOS wander (several times the jitter, even above 1 Hz); the selected
+    // PI(LPF) LEAD holds it best.
+    assert!(p > 5.0 * pi_lpf_lead, "{p} vs {pi_lpf_lead}");
     for c in ["pi", "pi_lpf", "pi_lead"] {
         assert!(los(c) > pi_lpf_lead, "{c}");
     }

@@ -54,6 +54,9 @@ pub struct SimulationConfig {
     pub settle_s: f64,
     /// Seed of the gyro noise.
     pub seed: u64,
+    /// LOS jitter is measured above this frequency, Hz (0: about the mean, all frequencies).
+    #[serde(default)]
+    pub jitter_highpass_hz: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -219,6 +222,16 @@ impl GimbalConfig {
         }
         positive("simulation.duration_s", self.simulation.duration_s)?;
         non_negative("simulation.settle_s", self.simulation.settle_s)?;
+        non_negative(
+            "simulation.jitter_highpass_hz",
+            self.simulation.jitter_highpass_hz,
+        )?;
+        if self.simulation.jitter_highpass_hz >= self.loop_rate_hz / 2.0 {
+            return Err(invalid(
+                "simulation.jitter_highpass_hz",
+                "must be below the loop's Nyquist frequency",
+            ));
+        }
         if self.simulation.settle_s >= self.simulation.duration_s {
             return Err(invalid(
                 "simulation.settle_s",

@@ -89,13 +89,16 @@ pub struct AxisTrace {
 /// Statistics after the settling time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct AxisSummary {
-    /// RMS of the LOS angle about its mean over the measured window, µrad: the stabilization
-    /// jitter. A rate loop has no angle reference: it holds the integral of the *measured* rate,
-    /// so whatever the gimbal turned before the loop took hold (and any gyro bias) stays as a
-    /// constant pointing offset, reported apart as `los_mean_urad`.
+    /// RMS of the LOS jitter over the measured window, µrad: about the mean, and above the
+    /// jitter high-pass corner when one is set (see [`AxisTrace::summary`]). A rate loop has no
+    /// angle reference: it holds the integral of the *measured* rate, so whatever the gimbal
+    /// turned before the loop took hold (and any gyro bias) stays as a constant pointing
+    /// offset, reported apart as `los_mean_urad`.
     pub los_rms_urad: f64,
-    /// Largest |LOS − mean|, µrad.
+    /// Largest |jitter|, µrad.
     pub los_peak_urad: f64,
+    /// RMS of the LOS angle about its mean, all frequencies, µrad.
+    pub los_rms_wideband_urad: f64,
     /// Mean LOS angle over the measured window, µrad.
     pub los_mean_urad: f64,
     pub torque_rms_nm: f64,
@@ -207,8 +210,12 @@ impl AxisTrace {
         self.los_rad.len() as f64 / self.loop_rate_hz
     }
 
-    /// Statistics over the part after `settle_s`.
-    pub fn summary(&self, settle_s: f64) -> Result<AxisSummary, SimError> {
+    /// Statistics over the part after `settle_s`. With `jitter_highpass_hz` > 0 the LOS
+    /// jitter is measured above that frequency (second-order Butterworth high-pass run over the
+    /// whole trace, so its transient dies in the settling time), as LOS jitter specifications
+    /// are: below it a tracker, not the stabilization loop, holds the line of sight, and the
+    /// gyro's angle random walk would otherwise grow with the run's length.
+    pub fn summary(&self, settle_s: f64, jitter_highpass_hz: f64) -> Result<AxisSummary, SimError> {
         let first = (settle_s * self.loop_rate_hz).ceil() as usize;
         if first >= self.los_rad.len() {
             return Err(SimError::SettleTooLong {
@@ -219,10 +226,16 @@ impl AxisTrace {
         let stuck = self.stuck[first..].iter().filter(|s| **s).count();
         let los = &self.los_rad[first..];
         let mean = los.iter().sum::<f64>() / los.len() as f64;
-        let jitter: Vec<f64> = los.iter().map(|v| v - mean).collect();
+        let wideband: Vec<f64> = los.iter().map(|v| v - mean).collect();
+        let jitter = if jitter_highpass_hz > 0.0 {
+            highpass(&self.los_rad, self.loop_rate_hz, jitter_highpass_hz)[first..].to_vec()
+        } else {
+            wideband.clone()
+        };
         Ok(AxisSummary {
             los_rms_urad: rms(&jitter) * 1e6,
             los_peak_urad: peak(&jitter) * 1e6,
+            los_rms_wideband_urad: rms(&wideband) * 1e6,
             los_mean_urad: mean * 1e6,
             torque_rms_nm: rms(&self.torque_nm[first..]),
             torque_peak_nm: peak(&self.torque_nm[first..]),
@@ -230,6 +243,25 @@ impl AxisTrace {
             stuck_fraction: stuck as f64 / (self.stuck.len() - first) as f64,
         })
     }
+}
+
+/// Second-order Butterworth high-pass (bilinear transform with pre-warping), zero initial state.
+pub fn highpass(x: &[f64], rate_hz: f64, corner_hz: f64) -> Vec<f64> {
+    let k = (std::f64::consts::PI * corner_hz / rate_hz).tan();
+    let q = std::f64::consts::FRAC_1_SQRT_2;
+    let norm = 1.0 / (1.0 + k / q + k * k);
+    let (b0, b1, b2) = (norm, -2.0 * norm, norm);
+    let (a1, a2) = (2.0 * (k * k - 1.0) * norm, (1.0 - k / q + k * k) * norm);
+    // Start as if the input had always been at its first value: no step at t = 0.
+    let first = x.first().copied().unwrap_or(0.0);
+    let (mut x1, mut x2, mut y1, mut y2) = (first, first, 0.0, 0.0);
+    x.iter()
+        .map(|&v| {
+            let y = b0 * v + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+            (x2, x1, y2, y1) = (x1, v, y1, y);
+            y
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -336,11 +368,11 @@ mod tests {
         let closed = pan_loop(true);
         let s_open = simulate_axis(&open, &base, &TIMING, 1, 0)
             .unwrap()
-            .summary(2.0)
+            .summary(2.0, 0.0)
             .unwrap();
         let s_closed = simulate_axis(&closed, &base, &TIMING, 1, 0)
             .unwrap()
-            .summary(2.0)
+            .summary(2.0, 0.0)
             .unwrap();
         // Without torque the gimbal is dragged along (stuck); the loop holds the LOS at least
         // 50 times better.
@@ -362,6 +394,6 @@ mod tests {
         assert!(simulate_axis(&lp, &[0.0; 100], &t, 1, 0).is_err());
         assert!(simulate_axis(&lp, &[0.0; 5], &TIMING, 1, 0).is_err());
         let trace = simulate_axis(&lp, &[0.0; 101], &TIMING, 1, 0).unwrap();
-        assert!(trace.summary(5.0).is_err());
+        assert!(trace.summary(5.0, 0.0).is_err());
     }
 }

@@ -61,7 +61,10 @@ pub fn run(
                 config.simulation.seed,
                 16 + axis as u64,
             )?;
-            let summary = trace.summary(config.simulation.settle_s)?;
+            let summary = trace.summary(
+                config.simulation.settle_s,
+                config.simulation.jitter_highpass_hz,
+            )?;
             let margins = config
                 .loop_model(axis)
                 .margins(&config.axis(axis).controller);

@@ -108,7 +108,7 @@ pub fn tune_axis(
             cfg.simulation.seed,
             16 + axis as u64,
         )?;
-        let s = trace.summary(cfg.simulation.settle_s)?;
+        let s = trace.summary(cfg.simulation.settle_s, cfg.simulation.jitter_highpass_hz)?;
         Ok(Some(Evaluated {
             controller: c,
             margins,
