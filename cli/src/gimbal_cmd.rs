@@ -219,6 +219,12 @@ pub struct SimulateArgs {
     /// Seed of the disturbance phases and the gyro noise (default: the config's).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Drive the gimbal with a flight log's angular rate instead of the config's profile
+    /// (MCAP, rosbag2, .db3, EuRoC CSV, PX4 ULog; pan and tilt take their configured body axes).
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: crate::args::InputArgs,
     /// Write the run at the loop rate as CSV (t_s, then per axis LOS, rate, torque, friction, base rate).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -259,7 +265,38 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
             out.display()
         );
     }
-    let runs = stabilization::run(cfg, &loaded.profile)?;
+    let (runs, disturbance) = match &args.log {
+        None => (
+            stabilization::run(cfg, &loaded.profile)?,
+            format!("profile of {}", loaded.name),
+        ),
+        Some(path) => {
+            let log = eots_io::read_flight_log(path, &args.input.read_options(), &mut |_, _| {})?;
+            let record =
+                eots_core::sampling::regularize(&log.series, &args.input.sampling_policy())
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            // The log's length bounds the run (less one sample, so interpolation never runs out).
+            let available = record.duration_s() - 1.0 / record.sample_rate_hz;
+            if args.duration_s.is_none() || cfg.simulation.duration_s > available {
+                cfg.simulation.duration_s = available;
+            }
+            cfg.validate()
+                .with_context(|| format!("{} with {}", loaded.name, path.display()))?;
+            let base = |axis: GimbalAxis| {
+                stabilization::resample_linear(
+                    record.axis(cfg.axis(axis).base_axis),
+                    record.sample_rate_hz,
+                    cfg.plant_rate_hz,
+                    cfg.simulation.duration_s,
+                )
+            };
+            let bases = [base(GimbalAxis::Pan), base(GimbalAxis::Tilt)];
+            (
+                stabilization::run_with_base_rates(cfg, &bases)?,
+                format!("{} ({}, {})", path.display(), log.format, log.source),
+            )
+        }
+    };
     if let Some(out) = &args.out {
         let mut text = String::from("t_s");
         for r in &runs {
@@ -329,7 +366,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
         println!(
             "{}",
             json!({
-                "config": loaded.name, "controller": shape.key(),
+                "config": loaded.name, "controller": shape.key(), "disturbance": disturbance,
                 "duration_s": cfg.simulation.duration_s, "settle_s": cfg.simulation.settle_s,
                 "seed": cfg.simulation.seed, "axes": axes_json,
             })
@@ -337,9 +374,10 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{} on {}: {:.1} s ({:.1} s settling left out), seed {}",
+        "{} on {} driven by {}: {:.1} s ({:.1} s settling left out), seed {}",
         shape.paper_name(),
         loaded.name,
+        disturbance,
         cfg.simulation.duration_s,
         cfg.simulation.settle_s,
         cfg.simulation.seed

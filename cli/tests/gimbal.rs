@@ -238,3 +238,43 @@ fn tune_keeps_the_limits_and_does_not_make_things_worse() {
         eots_core::controller::ControllerShape::PiLpfLead
     );
 }
+
+#[test]
+fn a_real_flight_log_drives_the_gimbal() {
+    let Some(csv) = eots_testkit::shared_file("simulate_flight_log", "euroc-v1-01-easy/imu0.csv")
+    else {
+        return;
+    };
+    let out = json(&[
+        "simulate".as_ref(),
+        "--log".as_ref(),
+        csv.as_os_str(),
+        "--from".as_ref(),
+        "5".as_ref(),
+        "--to".as_ref(),
+        "140".as_ref(),
+        "--json".as_ref(),
+    ]);
+    // The run is as long as the window (less one sample); pan takes yaw, tilt takes pitch.
+    assert!((out["duration_s"].as_f64().unwrap() - 135.0).abs() < 0.01);
+    assert!(out["disturbance"].as_str().unwrap().contains("imu0.csv"));
+    for (axis, body_rms) in [("pan", 0.174), ("tilt", 0.119)] {
+        let a = &out["axes"][axis];
+        let d = a["disturbance_rms_rad_s"].as_f64().unwrap();
+        assert!((d / body_rms - 1.0).abs() < 0.05, "{axis}: {d}");
+        let los = a["los_rms_urad"].as_f64().unwrap();
+        assert!(los > 1.0 && los < 1000.0, "{axis}: {los}");
+    }
+    assert_refused(
+        &[
+            "simulate".to_string(),
+            "--log".into(),
+            csv.display().to_string(),
+            "--from".into(),
+            "140".into(),
+            "--to".into(),
+            "144".into(),
+        ],
+        &["imu0.csv", "settle_s"],
+    );
+}

@@ -49,14 +49,27 @@ pub fn run(
     config: &GimbalConfig,
     profile: &DisturbanceProfile,
 ) -> Result<Vec<AxisRun>, StabilizationError> {
+    let bases = [
+        base_rate(config, profile, GimbalAxis::Pan)?,
+        base_rate(config, profile, GimbalAxis::Tilt)?,
+    ];
+    run_with_base_rates(config, &bases)
+}
+
+/// Simulate both axes driven by given base rates (pan, tilt), sampled at the plant rate — e.g.
+/// a flight log through [`resample_linear`].
+pub fn run_with_base_rates(
+    config: &GimbalConfig,
+    bases: &[Vec<f64>; 2],
+) -> Result<Vec<AxisRun>, StabilizationError> {
     GimbalAxis::ALL
         .iter()
-        .map(|&axis| {
-            let base = base_rate(config, profile, axis)?;
+        .zip(bases)
+        .map(|(&axis, base)| {
             // Gyro noise streams 16, 17: apart from the disturbance's per-body-axis streams.
             let trace = simulate_axis(
                 &config.axis_loop(axis),
-                &base,
+                base,
                 &config.timing(),
                 config.simulation.seed,
                 16 + axis as u64,
@@ -76,4 +89,39 @@ pub fn run(
             })
         })
         .collect()
+}
+
+/// `samples` taken at `from_hz`, linearly interpolated onto `to_hz` for `duration_s` (plus the
+/// closing sample the simulation needs). A flight log's rate is far below the plant's, so this
+/// holds the drone's motion piecewise linear between log samples, adding no spectral content.
+pub fn resample_linear(samples: &[f64], from_hz: f64, to_hz: f64, duration_s: f64) -> Vec<f64> {
+    let n = (duration_s * to_hz).round() as usize + 1;
+    let last = samples.len().saturating_sub(1);
+    (0..n)
+        .map(|i| {
+            let pos = i as f64 * from_hz / to_hz;
+            let k = (pos.floor() as usize).min(last.saturating_sub(1));
+            let u = (pos - k as f64).clamp(0.0, 1.0);
+            let a = samples.get(k).copied().unwrap_or(0.0);
+            let b = samples.get(k + 1).copied().unwrap_or(a);
+            a + u * (b - a)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampling_keeps_the_samples_and_interpolates_between() {
+        let x = [0.0, 1.0, 4.0, 9.0];
+        let y = resample_linear(&x, 1.0, 4.0, 3.0);
+        assert_eq!(y.len(), 13);
+        assert_eq!(y[0], 0.0);
+        assert_eq!(y[4], 1.0);
+        assert_eq!(y[8], 4.0);
+        assert_eq!(y[12], 9.0);
+        assert_eq!(y[6], 2.5);
+    }
 }
