@@ -110,6 +110,7 @@ pub fn run_bode(args: &BodeArgs) -> Result<()> {
                 ..cfg.axis(axis).controller
             };
             let tf = design.disturbance_to_los(&linear);
+            let base_tf = design.base_rate_to_los(&linear);
             let m = model.margins(&design);
             let ty = low_frequency_type(|f| tf.at_hz(f), m.crossover_hz.max(1.0));
             controllers.insert(
@@ -118,6 +119,8 @@ pub fn run_bode(args: &BodeArgs) -> Result<()> {
                     "num": tf.num, "den": tf.den, "type": ty,
                     "gain_margin_db": m.gain_margin_db, "phase_margin_deg": m.phase_margin_deg,
                     "crossover_hz": m.crossover_hz, "peak_sensitivity": m.peak_sensitivity,
+                    "phase_crossover_hz": m.phase_crossover_hz,
+                    "base_rate_to_los": { "num": base_tf.num, "den": base_tf.den },
                 }),
             );
             let response: Vec<_> = freqs.iter().map(|&f| tf.at_hz(f)).collect();

@@ -24,6 +24,17 @@ fn bode_reports_table3_orders_types_and_margins() {
             assert!(c["crossover_hz"].as_f64().unwrap() > 1.0);
         }
         let chosen = &out["axes"][axis]["controllers"]["pi_lpf_lead"];
+        // The path that acts in flight: θ/ω_base = c · θ/T_d (same denominator).
+        let base = &chosen["base_rate_to_los"];
+        assert_eq!(base["den"], chosen["den"]);
+        let (n0, b0) = (
+            chosen["num"][0].as_f64().unwrap(),
+            base["num"][0].as_f64().unwrap(),
+        );
+        assert!(
+            (b0 / n0 - 0.0017).abs() < 1e-12,
+            "viscous coefficient of Table 4"
+        );
         assert!(chosen["gain_margin_db"].as_f64().unwrap() >= 6.0, "{axis}");
         assert!(
             chosen["phase_margin_deg"].as_f64().unwrap() >= 40.0,
