@@ -385,6 +385,25 @@ mod tests {
     }
 
     #[test]
+    fn jitter_highpass_passes_the_band_and_removes_drift() {
+        let fs = 1000.0;
+        let tone = |f: f64| -> Vec<f64> {
+            (0..20_000)
+                .map(|i| (TAU * f * i as f64 / fs).sin())
+                .collect()
+        };
+        let steady = |y: &[f64]| crate::stats::rms(&y[10_000..]) * 2f64.sqrt();
+        // Butterworth: |H| = 1/sqrt(1 + (fc/f)^4): 0.99995 at 10 fc, 0.0001 at fc/100, 1/√2 at fc.
+        assert!((steady(&highpass(&tone(10.0), fs, 1.0)) - 0.99995).abs() < 1e-3);
+        assert!((steady(&highpass(&tone(1.0), fs, 1.0)) - 0.5f64.sqrt()).abs() < 2e-3);
+        let ramp: Vec<f64> = (0..20_000).map(|i| 1e-3 * i as f64).collect();
+        assert!(
+            highpass(&ramp, fs, 1.0)[19_999].abs() < 1e-4,
+            "a ramp (drift) is removed"
+        );
+    }
+
+    #[test]
     fn bad_timing_is_refused() {
         let lp = pan_loop(true);
         let t = SimTiming {
