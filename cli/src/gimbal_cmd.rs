@@ -14,7 +14,7 @@ use eots_core::profile::DisturbanceProfile;
 use eots_core::stabilization;
 use serde_json::json;
 
-use crate::args::{EMBEDDED_PAPER, ensure_parent};
+use crate::args::{EMBEDDED_PAPER, ensure_parent, load_profile};
 use crate::plot::{self, BodeCurve};
 
 /// The paper configuration, embedded so that `--config` can be left out.
@@ -49,11 +49,9 @@ pub fn load_config(path: Option<&Path>) -> Result<LoadedConfig> {
     let profile = match (&dir, wanted) {
         (_, EMBEDDED_PAPER) | (None, _) => eots_core::paper::paper_profile(),
         (Some(dir), file) => {
-            let p = dir.join(file);
-            let text = std::fs::read_to_string(&p).with_context(|| {
-                format!("{name}: disturbance.profile: cannot read {}", p.display())
-            })?;
-            DisturbanceProfile::from_yaml(&text).with_context(|| p.display().to_string())?
+            load_profile(Some(&dir.join(file)))
+                .with_context(|| format!("{name}: disturbance.profile"))?
+                .0
         }
     };
     Ok(LoadedConfig {
