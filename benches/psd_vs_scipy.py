@@ -81,20 +81,21 @@ def main():
 
     # Stabilization loop speed; and the same duration of the linear disturbance response
     # (continuous θ/ω_base of the paper config, viscous friction only) by scipy.signal.lsim.
-    r = subprocess.run([REL / "examples" / "sim_speed", ROOT / "launch_configs" / "paper.yaml", "60"],
+    sim_duration_s = 600
+    r = subprocess.run([REL / "examples" / "sim_speed", ROOT / "launch_configs" / "paper.yaml",
+                        str(sim_duration_s), str(a.repeats)],
                        check=True, capture_output=True, text=True)
     sim = json.loads(r.stdout)
     bode = json.loads(subprocess.run([REL / "eots", "bode", "--json"], check=True,
                                      capture_output=True, text=True).stdout)
-    t = np.arange(int(60 * 10_000) + 1) / 10_000.0
+    t = np.arange(int(sim_duration_s * 10_000) + 1) / 10_000.0
     u = 0.05 * np.sin(2 * np.pi * 3.0 * t)
-    lsim_s = 0.0
-    for axis in ["pan", "tilt"]:
-        c = bode["axes"][axis]["controllers"]["pi_lpf_lead"]
-        tf = scipy.signal.lti(np.array(c["num"]) * 0.0017, c["den"])
-        t0 = time.perf_counter()
-        scipy.signal.lsim(tf, u, t)
-        lsim_s += time.perf_counter() - t0
+    def lsim_two_axes():
+        for axis in ["pan", "tilt"]:
+            c = bode["axes"][axis]["controllers"]["pi_lpf_lead"]
+            tf = scipy.signal.lti(np.array(c["num"]) * 0.0017, c["den"])
+            scipy.signal.lsim(tf, u, t)
+    lsim_s, _ = best_of(lsim_two_axes, a.repeats)
     sim["scipy_lsim_linear_two_axes_s"] = lsim_s
     sim["eots_loop_vs_lsim"] = lsim_s / sim["loop_s"]
 
@@ -114,9 +115,11 @@ def main():
         print(f"  {p['nperseg']:>8}  {p['scipy_seconds']*1e3:>9.1f}  {p['eots_seconds']*1e3:>8.1f}"
               f"  {p['speedup']:>6.1f}x  {p['max_relative_difference']:.1e}"
               f"{'' if p['equal_within_1e-9'] else '  NOT EQUAL within 1e-9'}")
-    print(f"Two-axis stabilization loop (1 kHz control, 10 kHz stick-slip plant), 60 s: "
-          f"{sim['loop_s']*1e3:.0f} ms = {sim['loop_realtime_factor']:.0f}x real time "
-          f"(disturbance synthesis {sim['synthesis_s']*1e3:.0f} ms apart); scipy.signal.lsim of "
+    print(f"Two-axis stabilization loop (1 kHz control, 10 kHz stick-slip plant), "
+          f"{sim['duration_s']} s, best of {a.repeats}: "
+          f"{sim['loop_s']*1e3:.0f} ms = {sim['loop_realtime_factor']:.0f}x real time; with the "
+          f"Eq. 3 synthesis of both base rates at 10 kHz ({sim['synthesis_s']*1e3:.0f} ms) "
+          f"{sim['with_synthesis_realtime_factor']:.0f}x; scipy.signal.lsim of "
           f"the linear response alone: {lsim_s*1e3:.0f} ms ({sim['eots_loop_vs_lsim']:.1f}x our loop)")
     print(f"MCAP Imu decoding: {decode['messages']} messages in {decode['seconds']*1e3:.1f} ms "
           f"= {decode['messages_per_s']/1e6:.2f} M messages/s")

@@ -13,7 +13,7 @@ use std::f64::consts::TAU;
 
 use serde::Serialize;
 
-use crate::plant::{AxisPlant, AxisState};
+use crate::plant::{AxisPlant, AxisState, FixedStep};
 
 /// Which part of the experiment a sample belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -259,6 +259,7 @@ pub struct ExperimentPlan {
 pub fn run_experiments(plant: &AxisPlant, plan: &ExperimentPlan) -> Experiment {
     let dt = 1.0 / plan.sample_rate_hz;
     let kt = plan.torque_constant_nm_per_a;
+    let plant = FixedStep::new(*plant, dt);
     let mut records = Vec::new();
     // Sawtooth: 1 s at rest, then ramps separated by 1.5 s rests (the axis coasts to a stop).
     let mut state = AxisState {
@@ -268,7 +269,7 @@ pub fn run_experiments(plant: &AxisPlant, plan: &ExperimentPlan) -> Experiment {
     let mut current = Vec::new();
     let mut rate = Vec::new();
     let mut push = |state: &mut AxisState, i_a: f64| {
-        plant.step(state, kt * i_a, 0.0, 0.0, dt);
+        plant.step(state, kt * i_a, 0.0, 0.0);
         current.push(i_a);
         rate.push(state.rate_rad_s);
     };
@@ -305,7 +306,7 @@ pub fn run_experiments(plant: &AxisPlant, plan: &ExperimentPlan) -> Experiment {
         let mut rate = Vec::with_capacity(n);
         for i in 0..n {
             let i_a = plan.sine_current_a * (TAU * f * i as f64 * dt).sin();
-            plant.step(&mut state, kt * i_a, 0.0, 0.0, dt);
+            plant.step(&mut state, kt * i_a, 0.0, 0.0);
             current.push(i_a);
             rate.push(state.rate_rad_s);
         }

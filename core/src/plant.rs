@@ -55,9 +55,7 @@ impl AxisPlant {
         -self.friction.viscous_nm_s_per_rad * v - self.friction.coulomb_nm * sign
     }
 
-    /// Advance `dt` seconds with the motor torque held at `torque_nm` and the base rate moving
-    /// linearly from `base0_rad_s` to `base1_rad_s`. Both modes are integrated exactly; the only
-    /// approximation is that a stick/slip transition takes effect at the end of the step.
+    /// Advance `dt` seconds; see [`FixedStep::step`]. For loops, build a [`FixedStep`] once.
     pub fn step(
         &self,
         state: &mut AxisState,
@@ -66,12 +64,60 @@ impl AxisPlant {
         base1_rad_s: f64,
         dt: f64,
     ) -> StepReport {
-        let j = self.inertia_kg_m2;
-        let base_accel = (base1_rad_s - base0_rad_s) / dt;
+        FixedStep::new(*self, dt).step(state, torque_nm, base0_rad_s, base1_rad_s)
+    }
+}
+
+/// An [`AxisPlant`] integrated at a fixed step, with the step's exponential computed once:
+/// the simulation takes millions of steps and `exp` would otherwise be a fifth of its time.
+#[derive(Debug, Clone, Copy)]
+pub struct FixedStep {
+    plant: AxisPlant,
+    dt: f64,
+    /// α = c/J, the viscous decay rate, 1/s.
+    alpha: f64,
+    /// e^{−α·dt}.
+    decay: f64,
+    /// Reciprocals and the angle gain (1 − e^{−α·dt})/α, so a step multiplies instead of divides.
+    inv_dt: f64,
+    inv_j: f64,
+    inv_alpha: f64,
+    decay_angle_s: f64,
+}
+
+impl FixedStep {
+    pub fn new(plant: AxisPlant, dt: f64) -> Self {
+        let alpha = plant.friction.viscous_nm_s_per_rad / plant.inertia_kg_m2;
+        let decay = (-alpha * dt).exp();
+        Self {
+            plant,
+            dt,
+            alpha,
+            decay,
+            inv_dt: 1.0 / dt,
+            inv_j: 1.0 / plant.inertia_kg_m2,
+            inv_alpha: 1.0 / alpha,
+            decay_angle_s: (1.0 - decay) / alpha,
+        }
+    }
+
+    /// Advance one step with the motor torque held at `torque_nm` and the base rate moving
+    /// linearly from `base0_rad_s` to `base1_rad_s`. Both modes are integrated exactly; the only
+    /// approximation is that a stick/slip transition takes effect at the end of the step.
+    pub fn step(
+        &self,
+        state: &mut AxisState,
+        torque_nm: f64,
+        base0_rad_s: f64,
+        base1_rad_s: f64,
+    ) -> StepReport {
+        let (plant, dt, alpha) = (&self.plant, self.dt, self.alpha);
+        let j = plant.inertia_kg_m2;
+        let base_accel = (base1_rad_s - base0_rad_s) * self.inv_dt;
         // Friction needed for the gimbal to follow the base exactly.
         let hold = j * base_accel - torque_nm;
         if state.stuck {
-            if hold.abs() <= self.friction.static_nm {
+            if hold.abs() <= plant.friction.static_nm {
                 state.angle_rad += 0.5 * (base0_rad_s + base1_rad_s) * dt;
                 state.rate_rad_s = base1_rad_s;
                 return StepReport { friction_nm: hold };
@@ -86,16 +132,14 @@ impl AxisPlant {
             (-hold).signum()
         };
         // Within the step the slip dynamics are linear, ω' = −α ω + α ω_base(t) + u with
-        // α = c/J, u = (T − F_c·sign)/J and ω_base linear in t: solved exactly.
-        let alpha = self.friction.viscous_nm_s_per_rad / j;
-        let u = (torque_nm - self.friction.coulomb_nm * sign) / j;
+        // u = (T − F_c·sign)/J and ω_base linear in t: solved exactly.
+        let u = (torque_nm - plant.friction.coulomb_nm * sign) * self.inv_j;
         let w0 = state.rate_rad_s;
         let (w1, angle_step) = if alpha * dt > 1e-12 {
             // ω(t) = p0 + a·t + (ω0 − p0)·e^{−αt}, p0 = ω_base(0) + (u − a)/α.
-            let p0 = base0_rad_s + (u - base_accel) / alpha;
-            let decay = (-alpha * dt).exp();
-            let w1 = p0 + base_accel * dt + (w0 - p0) * decay;
-            let angle = p0 * dt + 0.5 * base_accel * dt * dt + (w0 - p0) * (1.0 - decay) / alpha;
+            let p0 = base0_rad_s + (u - base_accel) * self.inv_alpha;
+            let w1 = p0 + base_accel * dt + (w0 - p0) * self.decay;
+            let angle = p0 * dt + 0.5 * base_accel * dt * dt + (w0 - p0) * self.decay_angle_s;
             (w1, angle)
         } else {
             // No viscous friction: constant acceleration u.
@@ -106,14 +150,14 @@ impl AxisPlant {
         let v1 = w1 - base1_rad_s;
         if v1 == 0.0 || v1.signum() != sign {
             // The relative rate reached zero within the step: stick if friction can hold it.
-            if hold.abs() <= self.friction.static_nm {
+            if hold.abs() <= plant.friction.static_nm {
                 state.stuck = true;
                 state.rate_rad_s = base1_rad_s;
                 return StepReport { friction_nm: hold };
             }
         }
         StepReport {
-            friction_nm: self.slip_friction(v1, v1.signum()),
+            friction_nm: plant.slip_friction(v1, v1.signum()),
         }
     }
 }

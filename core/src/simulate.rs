@@ -12,7 +12,7 @@ use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::RateController;
-use crate::plant::{AxisPlant, AxisState};
+use crate::plant::{AxisPlant, AxisState, FixedStep};
 use crate::rate_loop::DiscreteRateController;
 use crate::stats::rms;
 use crate::synth::unit_interval;
@@ -157,11 +157,9 @@ pub fn simulate_axis(
         stuck: true,
     };
     let mut gyro_filtered = state.rate_rad_s;
+    let plant = FixedStep::new(axis.plant, dt_plant);
     let mut pending = std::collections::VecDeque::from(vec![0.0; axis.delay_samples as usize]);
-    let mut trace = AxisTrace {
-        loop_rate_hz: timing.loop_rate_hz,
-        ..Default::default()
-    };
+    let mut trace = AxisTrace::with_capacity(timing.loop_rate_hz, periods);
     for k in 0..periods {
         gyro_filtered = match gyro_pole {
             Some(q) => q * gyro_filtered + (1.0 - q) * state.rate_rad_s,
@@ -184,14 +182,12 @@ pub fn simulate_axis(
         let mut friction = 0.0;
         for i in 0..sub {
             let n = k * sub + i;
-            friction = axis
-                .plant
+            friction = plant
                 .step(
                     &mut state,
                     torque,
                     base_rate_rad_s[n],
                     base_rate_rad_s[n + 1],
-                    dt_plant,
                 )
                 .friction_nm;
         }
@@ -206,6 +202,20 @@ fn peak(x: &[f64]) -> f64 {
 }
 
 impl AxisTrace {
+    fn with_capacity(loop_rate_hz: f64, periods: usize) -> Self {
+        let series = || Vec::with_capacity(periods);
+        Self {
+            loop_rate_hz,
+            los_rad: series(),
+            rate_rad_s: series(),
+            gyro_rad_s: series(),
+            torque_nm: series(),
+            friction_nm: series(),
+            base_rate_rad_s: series(),
+            stuck: Vec::with_capacity(periods),
+        }
+    }
+
     pub fn duration_s(&self) -> f64 {
         self.los_rad.len() as f64 / self.loop_rate_hz
     }

@@ -110,11 +110,17 @@ pub fn synthesize(
 /// Samples between exact re-evaluations of each sine in [`sum_of_sines`].
 const ANCHOR_BLOCK: usize = 1024;
 
+/// Sines advanced together in one pass over the samples: their rotations are independent, so
+/// the CPU overlaps them instead of waiting on one sine's recurrence per sample.
+const SINES_PER_PASS: usize = 4;
+
 /// Eq. 3: `S(t) = Σ A_n sin(2π f_n t + c_n)`.
 fn sum_of_sines(bands: &[BandPower], n: usize, rate_hz: f64, rng: &mut ChaCha8Rng) -> Synthesized {
     let nyquist = rate_hz / 2.0;
     let mut samples = vec![0.0; n];
     let mut dropped_power = 0.0;
+    // (radians per sample, peak amplitude, phase) of every kept band, in band order.
+    let mut sines = Vec::with_capacity(bands.len());
     for band in bands {
         // Draw the phase even for dropped bands so that the phases of the other bands do not
         // depend on the output rate.
@@ -123,24 +129,52 @@ fn sum_of_sines(bands: &[BandPower], n: usize, rate_hz: f64, rng: &mut ChaCha8Rn
             dropped_power += band.mean_square();
             continue;
         }
-        let w = TAU * band.representative_hz / rate_hz;
-        let a = band.amplitude_peak_rad_s;
-        // The sine advances by a fixed rotation per sample: a complex multiply instead of a
-        // libm call, re-anchored on exact libm values every block so rounding cannot build
-        // up (plain IEEE arithmetic: the same bits on every machine).
-        let (step_sin, step_cos) = (libm::sin(w), libm::cos(w));
-        for (block, chunk) in samples.chunks_mut(ANCHOR_BLOCK).enumerate() {
-            let phase0 = w * (block * ANCHOR_BLOCK) as f64 + phase;
-            let (mut s, mut c) = (libm::sin(phase0), libm::cos(phase0));
-            for out in chunk {
-                *out += a * s;
-                (s, c) = (s * step_cos + c * step_sin, c * step_cos - s * step_sin);
-            }
-        }
+        sines.push((
+            TAU * band.representative_hz / rate_hz,
+            band.amplitude_peak_rad_s,
+            phase,
+        ));
+    }
+    for group in sines.chunks(SINES_PER_PASS) {
+        add_sines(&mut samples, group);
     }
     Synthesized {
         samples,
         dropped_power,
+    }
+}
+
+/// Add up to [`SINES_PER_PASS`] sines to `samples`, each sample receiving them in the order
+/// given (so the sum's rounding is that of adding the bands one by one).
+fn add_sines(samples: &mut [f64], group: &[(f64, f64, f64)]) {
+    const K: usize = SINES_PER_PASS;
+    // Slots past the group keep zero amplitude: they add exactly zero.
+    let (mut w, mut a, mut phase) = ([0.0; K], [0.0; K], [0.0; K]);
+    for (i, &(wi, ai, pi)) in group.iter().enumerate() {
+        (w[i], a[i], phase[i]) = (wi, ai, pi);
+    }
+    // Each sine advances by a fixed rotation per sample: a complex multiply instead of a libm
+    // call, re-anchored on exact libm values every block so rounding cannot build up (plain
+    // IEEE arithmetic: the same bits on every machine).
+    let step_sin = w.map(libm::sin);
+    let step_cos = w.map(libm::cos);
+    for (block, chunk) in samples.chunks_mut(ANCHOR_BLOCK).enumerate() {
+        let start = (block * ANCHOR_BLOCK) as f64;
+        let phase0: [f64; K] = std::array::from_fn(|i| w[i] * start + phase[i]);
+        let mut s = phase0.map(libm::sin);
+        let mut c = phase0.map(libm::cos);
+        for out in chunk {
+            let terms: [f64; K] = std::array::from_fn(|i| a[i] * s[i]);
+            let mut sum = *out;
+            for term in terms {
+                sum += term;
+            }
+            *out = sum;
+            // Whole-array updates, which the compiler turns into SIMD.
+            let next_s: [f64; K] = std::array::from_fn(|i| s[i] * step_cos[i] + c[i] * step_sin[i]);
+            c = std::array::from_fn(|i| c[i] * step_cos[i] - s[i] * step_sin[i]);
+            s = next_s;
+        }
     }
 }
 
