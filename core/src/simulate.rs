@@ -116,6 +116,118 @@ fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(std::f64::consts::TAU * u2)
 }
 
+/// One axis of the simulated gimbal, advanced one control period at a time: the gyro, the
+/// computation delay and the plant, without the controller. [`simulate_axis`] closes the loop
+/// in-process; the `gimbal_plant` node closes it over DDS with the same calls, so both give the
+/// same bits.
+#[derive(Debug, Clone)]
+pub struct AxisSim {
+    plant: FixedStep,
+    sub_steps: usize,
+    gyro: GyroModel,
+    noise_sigma: f64,
+    gyro_pole: Option<f64>,
+    rng: ChaCha8Rng,
+    state: AxisState,
+    gyro_filtered: f64,
+    /// Commands computed but not yet applied (the computation delay).
+    pending: std::collections::VecDeque<f64>,
+    last_torque_nm: f64,
+    last_friction_nm: f64,
+}
+
+impl AxisSim {
+    /// The gimbal at rest on the bearing, turning with the base at `initial_base_rad_s`. The gyro
+    /// noise uses `seed` with stream `stream` (one per axis).
+    pub fn new(
+        axis: &AxisLoop,
+        timing: &SimTiming,
+        initial_base_rad_s: f64,
+        seed: u64,
+        stream: u64,
+    ) -> Result<Self, SimError> {
+        let ratio = timing.plant_rate_hz / timing.loop_rate_hz;
+        if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
+            return Err(SimError::RateRatio {
+                plant: timing.plant_rate_hz,
+                control: timing.loop_rate_hz,
+            });
+        }
+        let dt_loop = 1.0 / timing.loop_rate_hz;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(stream);
+        Ok(Self {
+            plant: FixedStep::new(axis.plant, 1.0 / timing.plant_rate_hz),
+            sub_steps: ratio.round() as usize,
+            gyro: axis.gyro,
+            noise_sigma: axis.gyro.noise_density_rad_s_sqrt_hz * (timing.loop_rate_hz / 2.0).sqrt(),
+            gyro_pole: axis
+                .gyro
+                .bandwidth_hz
+                .map(|bw| (-std::f64::consts::TAU * bw * dt_loop).exp()),
+            rng,
+            state: AxisState {
+                angle_rad: 0.0,
+                rate_rad_s: initial_base_rad_s,
+                stuck: true,
+            },
+            gyro_filtered: initial_base_rad_s,
+            pending: std::collections::VecDeque::from(vec![0.0; axis.delay_samples as usize]),
+            last_torque_nm: 0.0,
+            last_friction_nm: 0.0,
+        })
+    }
+
+    /// Plant steps per control period.
+    pub fn sub_steps(&self) -> usize {
+        self.sub_steps
+    }
+
+    /// The axis now: LOS angle, inertial rate, stick state.
+    pub fn state(&self) -> AxisState {
+        self.state
+    }
+
+    /// Torque applied over the last period and the friction at its end, N·m.
+    pub fn last_torque_and_friction_nm(&self) -> (f64, f64) {
+        (self.last_torque_nm, self.last_friction_nm)
+    }
+
+    /// Sample the gyro at the start of a period (bandwidth, bias, noise), rad/s. Call once per
+    /// period, before [`advance`](Self::advance).
+    pub fn sample_gyro(&mut self) -> f64 {
+        self.gyro_filtered = match self.gyro_pole {
+            Some(q) => q * self.gyro_filtered + (1.0 - q) * self.state.rate_rad_s,
+            None => self.state.rate_rad_s,
+        };
+        let noise = if self.noise_sigma > 0.0 {
+            self.noise_sigma * standard_normal(&mut self.rng)
+        } else {
+            0.0
+        };
+        self.gyro_filtered + self.gyro.bias_rad_s + noise
+    }
+
+    /// Queue this period's motor command, apply the one due after the delay over the period,
+    /// with the base rate sampled at the plant steps (`sub_steps() + 1` samples, both ends
+    /// included). Returns the torque applied, N·m.
+    pub fn advance(&mut self, command_nm: f64, base_rad_s: &[f64]) -> f64 {
+        debug_assert_eq!(base_rad_s.len(), self.sub_steps + 1);
+        self.pending.push_back(command_nm);
+        let torque = self.pending.pop_front().unwrap_or(0.0);
+        let mut friction = 0.0;
+        for pair in base_rad_s.windows(2) {
+            friction = self
+                .plant
+                .step(&mut self.state, torque, pair[0], pair[1])
+                .friction_nm;
+        }
+        self.last_torque_nm = torque;
+        self.last_friction_nm = friction;
+        torque
+    }
+}
+
 /// Simulate one axis driven by `base_rate_rad_s`, sampled at the plant rate from t = 0. The
 /// gyro noise uses `seed` with stream `stream` (one per axis).
 pub fn simulate_axis(
@@ -125,74 +237,28 @@ pub fn simulate_axis(
     seed: u64,
     stream: u64,
 ) -> Result<AxisTrace, SimError> {
-    let ratio = timing.plant_rate_hz / timing.loop_rate_hz;
-    if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
-        return Err(SimError::RateRatio {
-            plant: timing.plant_rate_hz,
-            control: timing.loop_rate_hz,
-        });
-    }
-    let sub = ratio.round() as usize;
+    let first_base = base_rate_rad_s.first().copied().unwrap_or(0.0);
+    let mut sim = AxisSim::new(axis, timing, first_base, seed, stream)?;
+    let sub = sim.sub_steps();
     if base_rate_rad_s.len() < sub + 1 {
         return Err(SimError::TooShort(base_rate_rad_s.len()));
     }
     let periods = (base_rate_rad_s.len() - 1) / sub;
-    let dt_plant = 1.0 / timing.plant_rate_hz;
-    let dt_loop = 1.0 / timing.loop_rate_hz;
-
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    let noise_sigma = axis.gyro.noise_density_rad_s_sqrt_hz * (timing.loop_rate_hz / 2.0).sqrt();
-    let gyro_pole = axis
-        .gyro
-        .bandwidth_hz
-        .map(|bw| (-std::f64::consts::TAU * bw * dt_loop).exp());
-
     let mut controller =
         DiscreteRateController::new(axis.controller, timing.loop_rate_hz, axis.torque_limit_nm);
-    // The gimbal starts at rest on the bearing, turning with the base.
-    let mut state = AxisState {
-        angle_rad: 0.0,
-        rate_rad_s: base_rate_rad_s[0],
-        stuck: true,
-    };
-    let mut gyro_filtered = state.rate_rad_s;
-    let plant = FixedStep::new(axis.plant, dt_plant);
-    let mut pending = std::collections::VecDeque::from(vec![0.0; axis.delay_samples as usize]);
     let mut trace = AxisTrace::with_capacity(timing.loop_rate_hz, periods);
     for k in 0..periods {
-        gyro_filtered = match gyro_pole {
-            Some(q) => q * gyro_filtered + (1.0 - q) * state.rate_rad_s,
-            None => state.rate_rad_s,
-        };
-        let noise = if noise_sigma > 0.0 {
-            noise_sigma * standard_normal(&mut rng)
-        } else {
-            0.0
-        };
-        let measured = gyro_filtered + axis.gyro.bias_rad_s + noise;
-        pending.push_back(controller.update(-measured));
-        let torque = pending.pop_front().unwrap_or(0.0);
-
+        let measured = sim.sample_gyro();
+        let command = controller.update(-measured);
+        let state = sim.state();
         trace.los_rad.push(state.angle_rad);
         trace.rate_rad_s.push(state.rate_rad_s);
         trace.gyro_rad_s.push(measured);
         trace.base_rate_rad_s.push(base_rate_rad_s[k * sub]);
+        let torque = sim.advance(command, &base_rate_rad_s[k * sub..=(k + 1) * sub]);
         trace.torque_nm.push(torque);
-        let mut friction = 0.0;
-        for i in 0..sub {
-            let n = k * sub + i;
-            friction = plant
-                .step(
-                    &mut state,
-                    torque,
-                    base_rate_rad_s[n],
-                    base_rate_rad_s[n + 1],
-                )
-                .friction_nm;
-        }
-        trace.friction_nm.push(friction);
-        trace.stuck.push(state.stuck);
+        trace.friction_nm.push(sim.last_torque_and_friction_nm().1);
+        trace.stuck.push(sim.state().stuck);
     }
     Ok(trace)
 }

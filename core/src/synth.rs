@@ -107,46 +107,101 @@ pub fn synthesize(
     })
 }
 
-/// Samples between exact re-evaluations of each sine in [`sum_of_sines`].
+/// Eq. 3: `S(t) = Σ A_n sin(2π f_n t + c_n)`.
+fn sum_of_sines(bands: &[BandPower], n: usize, rate_hz: f64, rng: &mut ChaCha8Rng) -> Synthesized {
+    let mut stream = SineStream::with_rng(bands, rate_hz, rng);
+    let mut samples = Vec::with_capacity(n.next_multiple_of(ANCHOR_BLOCK));
+    while samples.len() < n {
+        stream.append_block(&mut samples);
+    }
+    samples.truncate(n);
+    Synthesized {
+        samples,
+        dropped_power: stream.dropped_power(),
+    }
+}
+
+/// Eq. 3 as an endless stream, block after block: what a live disturbance source publishes.
+/// Its samples are bit for bit those of [`synthesize`] with [`SynthMethod::Sines`] and the same
+/// seed, stream and rate, however long it runs.
+#[derive(Debug, Clone)]
+pub struct SineStream {
+    /// (radians per sample, peak amplitude, phase) of every band below Nyquist, in band order.
+    sines: Vec<(f64, f64, f64)>,
+    dropped_power: f64,
+    next_block: usize,
+}
+
+impl SineStream {
+    /// The stream of one axis; `stream` as in [`synthesize`].
+    pub fn new(
+        bands: &[BandPower],
+        rate_hz: f64,
+        seed: u64,
+        stream: u64,
+    ) -> Result<Self, SynthError> {
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(SynthError::BadRate(rate_hz));
+        }
+        Ok(Self::with_rng(bands, rate_hz, &mut axis_rng(seed, stream)))
+    }
+
+    fn with_rng(bands: &[BandPower], rate_hz: f64, rng: &mut ChaCha8Rng) -> Self {
+        let nyquist = rate_hz / 2.0;
+        let mut dropped_power = 0.0;
+        let mut sines = Vec::with_capacity(bands.len());
+        for band in bands {
+            // Draw the phase even for dropped bands so that the phases of the other bands do
+            // not depend on the output rate.
+            let phase = random_phase(rng);
+            if band.representative_hz >= nyquist {
+                dropped_power += band.mean_square();
+                continue;
+            }
+            sines.push((
+                TAU * band.representative_hz / rate_hz,
+                band.amplitude_peak_rad_s,
+                phase,
+            ));
+        }
+        Self {
+            sines,
+            dropped_power,
+            next_block: 0,
+        }
+    }
+
+    /// Mean square of the bands at or above Nyquist, left out, (rad/s)².
+    pub fn dropped_power(&self) -> f64 {
+        self.dropped_power
+    }
+
+    /// Samples per block.
+    pub const BLOCK_LEN: usize = ANCHOR_BLOCK;
+
+    /// Append the next [`Self::BLOCK_LEN`] samples to `out`.
+    pub fn append_block(&mut self, out: &mut Vec<f64>) {
+        let start = out.len();
+        out.resize(start + ANCHOR_BLOCK, 0.0);
+        let first_sample = self.next_block * ANCHOR_BLOCK;
+        for group in self.sines.chunks(SINES_PER_PASS) {
+            add_sines(&mut out[start..], first_sample, group);
+        }
+        self.next_block += 1;
+    }
+}
+
+/// Samples between exact re-evaluations of each sine.
 const ANCHOR_BLOCK: usize = 1024;
 
 /// Sines advanced together in one pass over the samples: their rotations are independent, so
 /// the CPU overlaps them instead of waiting on one sine's recurrence per sample.
 const SINES_PER_PASS: usize = 4;
 
-/// Eq. 3: `S(t) = Σ A_n sin(2π f_n t + c_n)`.
-fn sum_of_sines(bands: &[BandPower], n: usize, rate_hz: f64, rng: &mut ChaCha8Rng) -> Synthesized {
-    let nyquist = rate_hz / 2.0;
-    let mut samples = vec![0.0; n];
-    let mut dropped_power = 0.0;
-    // (radians per sample, peak amplitude, phase) of every kept band, in band order.
-    let mut sines = Vec::with_capacity(bands.len());
-    for band in bands {
-        // Draw the phase even for dropped bands so that the phases of the other bands do not
-        // depend on the output rate.
-        let phase = random_phase(rng);
-        if band.representative_hz >= nyquist {
-            dropped_power += band.mean_square();
-            continue;
-        }
-        sines.push((
-            TAU * band.representative_hz / rate_hz,
-            band.amplitude_peak_rad_s,
-            phase,
-        ));
-    }
-    for group in sines.chunks(SINES_PER_PASS) {
-        add_sines(&mut samples, group);
-    }
-    Synthesized {
-        samples,
-        dropped_power,
-    }
-}
-
-/// Add up to [`SINES_PER_PASS`] sines to `samples`, each sample receiving them in the order
-/// given (so the sum's rounding is that of adding the bands one by one).
-fn add_sines(samples: &mut [f64], group: &[(f64, f64, f64)]) {
+/// Add up to [`SINES_PER_PASS`] sines to one block of samples starting at sample index
+/// `first_sample`, each sample receiving them in the order given (so the sum's rounding is
+/// that of adding the bands one by one).
+fn add_sines(block: &mut [f64], first_sample: usize, group: &[(f64, f64, f64)]) {
     const K: usize = SINES_PER_PASS;
     // Slots past the group keep zero amplitude: they add exactly zero.
     let (mut w, mut a, mut phase) = ([0.0; K], [0.0; K], [0.0; K]);
@@ -154,27 +209,25 @@ fn add_sines(samples: &mut [f64], group: &[(f64, f64, f64)]) {
         (w[i], a[i], phase[i]) = (wi, ai, pi);
     }
     // Each sine advances by a fixed rotation per sample: a complex multiply instead of a libm
-    // call, re-anchored on exact libm values every block so rounding cannot build up (plain
-    // IEEE arithmetic: the same bits on every machine).
+    // call, anchored on exact libm values at the block start so rounding cannot build up
+    // (plain IEEE arithmetic: the same bits on every machine).
     let step_sin = w.map(libm::sin);
     let step_cos = w.map(libm::cos);
-    for (block, chunk) in samples.chunks_mut(ANCHOR_BLOCK).enumerate() {
-        let start = (block * ANCHOR_BLOCK) as f64;
-        let phase0: [f64; K] = std::array::from_fn(|i| w[i] * start + phase[i]);
-        let mut s = phase0.map(libm::sin);
-        let mut c = phase0.map(libm::cos);
-        for out in chunk {
-            let terms: [f64; K] = std::array::from_fn(|i| a[i] * s[i]);
-            let mut sum = *out;
-            for term in terms {
-                sum += term;
-            }
-            *out = sum;
-            // Whole-array updates, which the compiler turns into SIMD.
-            let next_s: [f64; K] = std::array::from_fn(|i| s[i] * step_cos[i] + c[i] * step_sin[i]);
-            c = std::array::from_fn(|i| c[i] * step_cos[i] - s[i] * step_sin[i]);
-            s = next_s;
+    let start = first_sample as f64;
+    let phase0: [f64; K] = std::array::from_fn(|i| w[i] * start + phase[i]);
+    let mut s = phase0.map(libm::sin);
+    let mut c = phase0.map(libm::cos);
+    for out in block {
+        let terms: [f64; K] = std::array::from_fn(|i| a[i] * s[i]);
+        let mut sum = *out;
+        for term in terms {
+            sum += term;
         }
+        *out = sum;
+        // Whole-array updates, which the compiler turns into SIMD.
+        let next_s: [f64; K] = std::array::from_fn(|i| s[i] * step_cos[i] + c[i] * step_sin[i]);
+        c = std::array::from_fn(|i| c[i] * step_cos[i] - s[i] * step_sin[i]);
+        s = next_s;
     }
 }
 
@@ -271,6 +324,30 @@ mod tests {
             assert_ne!(a.samples, c.samples);
             assert_ne!(a.samples, d.samples);
         }
+    }
+
+    #[test]
+    fn the_sine_stream_gives_the_bits_of_the_batch_synthesis() {
+        // Nine bands (three groups, the last one partial), one above Nyquist, and a length
+        // that is not a whole number of blocks.
+        let bands: Vec<_> = (0..9)
+            .map(|i| {
+                band(
+                    i as f64 * 10.0,
+                    i as f64 * 10.0 + 5.0,
+                    1e-3 / (i + 1) as f64,
+                )
+            })
+            .collect();
+        let batch = synthesize(&bands, 20.3, 160.0, 9, 2, SynthMethod::Sines).unwrap();
+        let mut stream = SineStream::new(&bands, 160.0, 9, 2).unwrap();
+        let mut streamed = Vec::new();
+        while streamed.len() < batch.samples.len() {
+            stream.append_block(&mut streamed);
+        }
+        assert_eq!(streamed[..batch.samples.len()], batch.samples[..]);
+        assert_eq!(stream.dropped_power(), batch.dropped_power);
+        assert!(batch.dropped_power > 0.0);
     }
 
     #[test]
