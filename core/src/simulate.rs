@@ -286,37 +286,72 @@ impl AxisTrace {
         self.los_rad.len() as f64 / self.loop_rate_hz
     }
 
-    /// Statistics over the part after `settle_s`. With `jitter_highpass_hz` > 0 the LOS
-    /// jitter is measured above that frequency (second-order Butterworth high-pass run over the
-    /// whole trace, so its transient dies in the settling time), as LOS jitter specifications
-    /// are: below it a tracker, not the stabilization loop, holds the line of sight, and the
-    /// gyro's angle random walk would otherwise grow with the run's length.
+    /// Statistics over the part after `settle_s`; the LOS figures are [`LosStatistics::of`].
     pub fn summary(&self, settle_s: f64, jitter_highpass_hz: f64) -> Result<AxisSummary, SimError> {
-        let first = (settle_s * self.loop_rate_hz).ceil() as usize;
-        if first >= self.los_rad.len() {
-            return Err(SimError::SettleTooLong {
-                settle_s,
-                duration_s: self.duration_s(),
-            });
-        }
+        let los = LosStatistics::of(&self.los_rad, self.loop_rate_hz, settle_s, jitter_highpass_hz)?;
+        let first = los.first_sample;
         let stuck = self.stuck[first..].iter().filter(|s| **s).count();
-        let los = &self.los_rad[first..];
-        let mean = los.iter().sum::<f64>() / los.len() as f64;
-        let wideband: Vec<f64> = los.iter().map(|v| v - mean).collect();
-        let jitter = if jitter_highpass_hz > 0.0 {
-            highpass(&self.los_rad, self.loop_rate_hz, jitter_highpass_hz)[first..].to_vec()
-        } else {
-            wideband.clone()
-        };
         Ok(AxisSummary {
-            los_rms_urad: rms(&jitter) * 1e6,
-            los_peak_urad: peak(&jitter) * 1e6,
-            los_rms_wideband_urad: rms(&wideband) * 1e6,
-            los_mean_urad: mean * 1e6,
+            los_rms_urad: los.rms_rad * 1e6,
+            los_peak_urad: los.peak_rad * 1e6,
+            los_rms_wideband_urad: los.rms_wideband_rad * 1e6,
+            los_mean_urad: los.mean_rad * 1e6,
             torque_rms_nm: rms(&self.torque_nm[first..]),
             torque_peak_nm: peak(&self.torque_nm[first..]),
             disturbance_rms_rad_s: rms(&self.base_rate_rad_s[first..]),
             stuck_fraction: stuck as f64 / (self.stuck.len() - first) as f64,
+        })
+    }
+}
+
+/// LOS figures of a series sampled at the loop rate, after the settling time: what
+/// [`AxisTrace::summary`] reports, and what the `los_analyzer` node computes from the LOS topic
+/// (the same function, hence the same bits).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LosStatistics {
+    /// Index of the first sample measured (the end of the settling time).
+    pub first_sample: usize,
+    /// Jitter RMS: about the mean, above the high-pass corner when one is set, rad.
+    pub rms_rad: f64,
+    pub peak_rad: f64,
+    /// RMS about the mean, all frequencies, rad.
+    pub rms_wideband_rad: f64,
+    pub mean_rad: f64,
+}
+
+impl LosStatistics {
+    /// With `jitter_highpass_hz` > 0 the LOS jitter is measured above that frequency
+    /// (second-order Butterworth high-pass run over the whole series, so its transient dies in
+    /// the settling time), as LOS jitter specifications are: below it a tracker, not the
+    /// stabilization loop, holds the line of sight, and the gyro's angle random walk would
+    /// otherwise grow with the run's length.
+    pub fn of(
+        los_rad: &[f64],
+        rate_hz: f64,
+        settle_s: f64,
+        jitter_highpass_hz: f64,
+    ) -> Result<Self, SimError> {
+        let first = (settle_s * rate_hz).ceil() as usize;
+        if first >= los_rad.len() {
+            return Err(SimError::SettleTooLong {
+                settle_s,
+                duration_s: los_rad.len() as f64 / rate_hz,
+            });
+        }
+        let los = &los_rad[first..];
+        let mean = los.iter().sum::<f64>() / los.len() as f64;
+        let wideband: Vec<f64> = los.iter().map(|v| v - mean).collect();
+        let jitter = if jitter_highpass_hz > 0.0 {
+            highpass(los_rad, rate_hz, jitter_highpass_hz)[first..].to_vec()
+        } else {
+            wideband.clone()
+        };
+        Ok(Self {
+            first_sample: first,
+            rms_rad: rms(&jitter),
+            peak_rad: peak(&jitter),
+            rms_wideband_rad: rms(&wideband),
+            mean_rad: mean,
         })
     }
 }
