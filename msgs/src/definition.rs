@@ -36,6 +36,37 @@ const KNOWN: &[(&str, &str)] = &[
         "sensor_msgs/Imu",
         include_str!("../definitions/sensor_msgs/msg/Imu.msg"),
     ),
+    (
+        "std_msgs/Float64MultiArray",
+        include_str!("../definitions/std_msgs/msg/Float64MultiArray.msg"),
+    ),
+    (
+        "std_msgs/MultiArrayLayout",
+        include_str!("../definitions/std_msgs/msg/MultiArrayLayout.msg"),
+    ),
+    (
+        "std_msgs/MultiArrayDimension",
+        include_str!("../definitions/std_msgs/msg/MultiArrayDimension.msg"),
+    ),
+    (
+        "sensor_msgs/JointState",
+        include_str!("../definitions/sensor_msgs/msg/JointState.msg"),
+    ),
+    (
+        "rosgraph_msgs/Clock",
+        include_str!("../definitions/rosgraph_msgs/msg/Clock.msg"),
+    ),
+    (
+        "px4_msgs/VehicleAngularVelocity",
+        include_str!("../definitions/px4_msgs/msg/VehicleAngularVelocity.msg"),
+    ),
+    // Our own package: the files colcon builds, not copies.
+    ("eots_msgs/LosError", include_str!("../msg/LosError.msg")),
+    (
+        "eots_msgs/LosStatistics",
+        include_str!("../msg/LosStatistics.msg"),
+    ),
+    ("eots_msgs/PsdFrame", include_str!("../msg/PsdFrame.msg")),
 ];
 
 /// Field types that need no definition of their own (rosbag2's list).

@@ -1,5 +1,5 @@
-//! Standard ROS 2 messages for EOTS line-of-sight work, with CDR exactly as ROS 2 writes it, so
-//! bags can be read and written without a ROS install.
+//! ROS 2 messages for EOTS line-of-sight work, standard ones and the project's own, with CDR
+//! exactly as ROS 2 writes it, so bags can be read and written without a ROS install.
 //!
 //! Each type mirrors its `.msg` file field for field and carries its ROS name, its `.msg` text
 //! and its RIHS01 type hash; [`ros2msg_schema`] gives the complete definition rosbag2 stores in
@@ -28,11 +28,38 @@
 //! assert!(Imu::ros2msg_schema().contains("MSG: std_msgs/Header\n"));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! # Packages
+//!
+//! - [`builtin_interfaces`], [`std_msgs`], [`geometry_msgs`], [`sensor_msgs`] (`Imu`,
+//!   `JointState`), [`rosgraph_msgs`] (`Clock`): standard ROS 2 Jazzy types.
+//!   [`std_msgs::Float64MultiArray`] is the effort command of ros2_control's forward command
+//!   controller.
+//! - [`px4_msgs`] (`VehicleAngularVelocity`): PX4's body rate, as its uXRCE-DDS bridge
+//!   publishes it.
+//! - [`eots_msgs`]: this project's own interface package, below.
+//!
+//! ## The `eots_msgs` package
+//!
+//! This crate's directory is also a colcon-buildable ROS 2 interface package, `eots_msgs`
+//! (`package.xml`, `CMakeLists.txt`, `msg/`), so nodes in C++ or Python get the same types:
+//!
+//! | type | content |
+//! |---|---|
+//! | [`eots_msgs::LosError`] | the simulator's true LOS error about pan and tilt, rad |
+//! | [`eots_msgs::LosStatistics`] | one axis's windowed jitter RMS, peak and mean; gap and rejection counts |
+//! | [`eots_msgs::PsdFrame`] | one-sided Welch PSD of one axis's LOS error, rad²/Hz |
+//!
+//! The structs embed the `msg/*.msg` files themselves. ROS installs no type hash for them, so
+//! `tools/type_hashes.py` computes it with ROS 2's own generator.
 
 pub mod builtin_interfaces;
 mod cdr;
 pub mod definition;
+pub mod eots_msgs;
 pub mod geometry_msgs;
+pub mod px4_msgs;
+pub mod rosgraph_msgs;
 pub mod sensor_msgs;
 pub mod std_msgs;
 
@@ -48,7 +75,8 @@ use serde::{Serialize, de::DeserializeOwned};
 pub trait RosMessage: Serialize + DeserializeOwned {
     /// Full ROS name, `pkg/msg/Type`, as in rosbag2 topic metadata and MCAP schema names.
     const TYPE_NAME: &'static str;
-    /// The type's own `.msg` text, verbatim from ROS 2 Jazzy.
+    /// The type's own `.msg` text, verbatim from the package that defines it (ROS 2 Jazzy for
+    /// the standard types).
     const MSG_DEFINITION: &'static str;
     /// RIHS01 type description hash, as rosbag2 writes it to `topic_type_hash`.
     const TYPE_HASH: &'static str;
@@ -76,9 +104,18 @@ macro_rules! ros_message {
 ros_message!(
     builtin_interfaces::Time,
     std_msgs::Header,
+    std_msgs::Float64MultiArray,
+    std_msgs::MultiArrayLayout,
+    std_msgs::MultiArrayDimension,
     geometry_msgs::Vector3,
     geometry_msgs::Quaternion,
-    sensor_msgs::Imu
+    sensor_msgs::Imu,
+    sensor_msgs::JointState,
+    rosgraph_msgs::Clock,
+    px4_msgs::VehicleAngularVelocity,
+    eots_msgs::LosError,
+    eots_msgs::LosStatistics,
+    eots_msgs::PsdFrame
 );
 
 /// The complete `ros2msg` schema text of `sensor_msgs/msg/Imu`, what an MCAP schema record for

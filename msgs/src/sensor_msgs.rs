@@ -1,4 +1,4 @@
-//! `sensor_msgs`: the IMU message.
+//! `sensor_msgs`: the IMU and joint state messages.
 
 use serde::{Deserialize, Serialize};
 
@@ -48,4 +48,26 @@ impl Imu {
             linear_acceleration_covariance: unknown,
         }
     }
+}
+
+/// `sensor_msgs/msg/JointState`: position, velocity and effort of named joints (the gimbal's
+/// pan and tilt axes), as ros2_control's joint state broadcaster publishes them.
+///
+/// The arrays are parallel to `name`; any of them may be empty when not measured. Units are
+/// rad, rad/s and N·m for revolute joints.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    pub header: Header,
+    pub name: Vec<String>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+
+impl JointState {
+    pub const TYPE_NAME: &'static str = "sensor_msgs/msg/JointState";
+    pub const MSG_DEFINITION: &'static str =
+        include_str!("../definitions/sensor_msgs/msg/JointState.msg");
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e";
 }

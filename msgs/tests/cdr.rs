@@ -2,9 +2,12 @@
 
 use byteorder::BigEndian;
 use eots_msgs::builtin_interfaces::Time;
+use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
 use eots_msgs::geometry_msgs::{Quaternion, Vector3};
-use eots_msgs::sensor_msgs::Imu;
-use eots_msgs::std_msgs::Header;
+use eots_msgs::px4_msgs::VehicleAngularVelocity;
+use eots_msgs::rosgraph_msgs::Clock;
+use eots_msgs::sensor_msgs::{Imu, JointState};
+use eots_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use eots_msgs::{CdrError, RosMessage, decode_cdr, encode_cdr, imu_ros2msg_schema};
 
 fn sample_imu() -> Imu {
@@ -217,6 +220,15 @@ fn every_type_has_a_complete_schema() {
     check::<Vector3>();
     check::<Quaternion>();
     check::<Imu>();
+    check::<Float64MultiArray>();
+    check::<MultiArrayLayout>();
+    check::<MultiArrayDimension>();
+    check::<JointState>();
+    check::<Clock>();
+    check::<VehicleAngularVelocity>();
+    check::<LosError>();
+    check::<LosStatistics>();
+    check::<PsdFrame>();
     assert_eq!(Time::ros2msg_schema(), Time::MSG_DEFINITION);
 }
 

@@ -1,0 +1,19 @@
+# The eots_msgs ROS 2 interface package: `colcon build --packages-select eots_msgs`.
+# The Rust crate in this directory (eots-msgs) embeds the same msg/*.msg files.
+cmake_minimum_required(VERSION 3.8)
+project(eots_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/LosError.msg"
+  "msg/LosStatistics.msg"
+  "msg/PsdFrame.msg"
+  DEPENDENCIES std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+
+ament_package()

@@ -1,0 +1,80 @@
+//! `eots_msgs`: this project's own ROS 2 interface package (`msgs/package.xml`,
+//! `msgs/msg/*.msg`), what the LOS simulator and analyzer publish.
+//!
+//! The `.msg` files are the single source of truth: colcon builds them into the C++/Python types
+//! other nodes use, and these structs embed the same files. All values are SI (REP 103).
+
+use serde::{Deserialize, Serialize};
+
+use crate::std_msgs::Header;
+
+/// `eots_msgs/msg/LosError`: the simulator's true line-of-sight error, the inertial angle of the
+/// payload about each gimbal axis. Only a simulation knows it; a real gimbal must estimate it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LosError {
+    pub header: Header,
+    pub pan_rad: f64,
+    pub tilt_rad: f64,
+}
+
+impl LosError {
+    pub const TYPE_NAME: &'static str = "eots_msgs/msg/LosError";
+    pub const MSG_DEFINITION: &'static str = include_str!("../msg/LosError.msg");
+    /// Computed by `tools/type_hashes.py` (ROS 2's rosidl_generator_type_description).
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_4474a50163fe17639d12f038fa27cc48f7da6fcb3e03cc9575476f9794eafcd6";
+}
+
+/// `eots_msgs/msg/LosStatistics`: LOS jitter statistics of one axis over a sliding window, plus
+/// counts since start that tell whether the input stream can be trusted.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LosStatistics {
+    pub header: Header,
+    /// `"pan"` or `"tilt"`.
+    pub axis: String,
+    pub window_s: f64,
+    pub sample_count: u64,
+    /// RMS about the window's mean: the jitter, without the slow pointing offset.
+    pub los_rms_rad: f64,
+    pub los_peak_rad: f64,
+    pub los_mean_rad: f64,
+    pub los_rms_since_start_rad: f64,
+    /// Gaps detected in the input stream since start.
+    pub gap_count: u64,
+    /// Samples refused since start (NaN, time going backwards).
+    pub rejected_count: u64,
+}
+
+impl LosStatistics {
+    pub const TYPE_NAME: &'static str = "eots_msgs/msg/LosStatistics";
+    pub const MSG_DEFINITION: &'static str = include_str!("../msg/LosStatistics.msg");
+    /// Computed by `tools/type_hashes.py` (ROS 2's rosidl_generator_type_description).
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_d50eef44b4f1458976c6ef33fd9569252c0f580663ce491796311aa8547cb79c";
+}
+
+/// `eots_msgs/msg/PsdFrame`: one-sided Welch PSD of one axis's LOS error, bin `k` at
+/// `k * frequency_resolution_hz`. Unbounded arrays, so `Vec` (CDR writes a length prefix).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PsdFrame {
+    pub header: Header,
+    /// `"pan"` or `"tilt"`.
+    pub axis: String,
+    pub sample_rate_hz: f64,
+    /// `sample_rate_hz / segment_length`.
+    pub frequency_resolution_hz: f64,
+    pub segment_length: u32,
+    pub segments_averaged: u32,
+    /// `segment_length / 2 + 1` bin frequencies, Hz.
+    pub frequency_hz: Vec<f64>,
+    /// Density at each of `frequency_hz`, rad²/Hz.
+    pub psd_rad2_per_hz: Vec<f64>,
+}
+
+impl PsdFrame {
+    pub const TYPE_NAME: &'static str = "eots_msgs/msg/PsdFrame";
+    pub const MSG_DEFINITION: &'static str = include_str!("../msg/PsdFrame.msg");
+    /// Computed by `tools/type_hashes.py` (ROS 2's rosidl_generator_type_description).
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_55249082630e3e01f83eb7dab10679ffddf046d988faeb0c076e90c26c4153e5";
+}
