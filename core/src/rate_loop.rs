@@ -84,6 +84,16 @@ impl DiscreteRateController {
         &self.design
     }
 
+    /// Change gains and limit while running (a parameter set on the live node): the integrators
+    /// and the lead's last input and output are kept, so the torque does not jump back to zero.
+    pub fn retune(&mut self, design: RateController, torque_limit_nm: f64) {
+        let mut lead = Lead::new(design.lead_zero_hz, design.lead_pole_hz, self.dt);
+        (lead.x1, lead.y1) = (self.lead.x1, self.lead.y1);
+        self.design = design;
+        self.torque_limit_nm = torque_limit_nm;
+        self.lead = lead;
+    }
+
     /// One control period: rate error (command − measured), rad/s → motor torque, N·m.
     pub fn update(&mut self, rate_error_rad_s: f64) -> f64 {
         let d = &self.design;

@@ -1,0 +1,417 @@
+//! The drone's angular rate as `sensor_msgs/msg/Imu` (frame `base_link`, FLU), from
+//! - `synth`: the standardized profile of the gimbal config (paper Eq. 3, seeded), at the plant
+//!   rate, the same bits as the in-process simulation;
+//! - `replay`: a flight log (MCAP, rosbag2 folder, .db3, EuRoC CSV, PX4 ULog) at its recorded
+//!   timing, with a rate factor, start offset and loop;
+//! - `relay`: a live topic of the drone stack, any `sensor_msgs/msg/Imu` or PX4's
+//!   `px4_msgs/msg/VehicleAngularVelocity` (FRD, turned into FLU) with PX4's best-effort QoS.
+//!
+//! With `use_sim_time` (lockstep) it publishes ahead of `/clock` by `lookahead_s`, so the plant
+//! never waits on it and it never runs away.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use eots_core::series::RateSeries;
+use eots_core::synth::{SineStream, SynthMethod, synthesize};
+use eots_msgs::px4_msgs::VehicleAngularVelocity;
+use eots_msgs::rosgraph_msgs::Clock;
+use eots_msgs::sensor_msgs::Imu;
+use eots_nodes::params::{self, ParamSpec};
+use eots_nodes::runtime::{NodeError, RosNode, run_node};
+use eots_nodes::sim_time::{NodeClock, header, wall_ns};
+use eots_nodes::wait::Waiter;
+use eots_nodes::{config, topics};
+use ros2_client::{ParameterValue, Publisher};
+
+const NAME: &str = "disturbance_source";
+
+fn specs() -> Vec<ParamSpec> {
+    vec![
+        params::string("mode", "synth", "synth, replay or relay"),
+        params::string(
+            "config_file",
+            "",
+            "synth: gimbal config YAML with the profile (\"\": embedded paper)",
+        ),
+        params::double(
+            "rate_hz",
+            0.0,
+            "synth: output rate, Hz (0: the config's plant rate)",
+        ),
+        params::integer(
+            "seed",
+            -1,
+            "synth: seed (-1: the config's disturbance seed)",
+        ),
+        params::double(
+            "duration_s",
+            0.0,
+            "stop after this much signal time, s (0: endless)",
+        ),
+        params::double(
+            "lookahead_s",
+            0.02,
+            "sim time: publish this far ahead of /clock, s",
+        ),
+        params::string("bag", "", "replay: flight log path"),
+        params::string(
+            "bag_topic",
+            "",
+            "replay: Imu topic in the bag (\"\": the only one)",
+        ),
+        params::double("rate_factor", 1.0, "replay: playback speed"),
+        params::double(
+            "start_offset_s",
+            0.0,
+            "replay: skip this much of the log, s",
+        ),
+        params::boolean("loop", false, "replay: start over at the end"),
+        params::boolean(
+            "publish_clock",
+            false,
+            "replay: publish /clock from the log's time",
+        ),
+        params::string(
+            "input_topic",
+            topics::PX4_ANGULAR_VELOCITY,
+            "relay: topic to relay",
+        ),
+        params::string(
+            "input_type",
+            "px4",
+            "relay: px4 (VehicleAngularVelocity) or imu (sensor_msgs/Imu)",
+        ),
+        params::string("frame_id", "base_link", "frame of the published Imu"),
+    ]
+}
+
+fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
+    match (name, value) {
+        ("mode", ParameterValue::String(m))
+            if !["synth", "replay", "relay"].contains(&m.as_str()) =>
+        {
+            Err(format!("mode must be synth, replay or relay, got {m:?}"))
+        }
+        ("input_type", ParameterValue::String(m)) if !["px4", "imu"].contains(&m.as_str()) => {
+            Err(format!("input_type must be px4 or imu, got {m:?}"))
+        }
+        ("rate_hz", v) => params::check_range(name, v, 0.0, 1e6).map(|_| ()),
+        ("rate_factor", v) => params::check_range(name, v, 1e-3, 1e3).map(|_| ()),
+        ("duration_s" | "start_offset_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
+        ("lookahead_s", v) => params::check_range(name, v, 1e-4, 10.0).map(|_| ()),
+        _ => Ok(()),
+    }
+}
+
+fn main() {
+    run_node(NAME, run)
+}
+
+fn run() -> Result<(), NodeError> {
+    let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
+    let out = node.publisher::<Imu>(topics::BASE_IMU, topics::loop_stream())?;
+    match node.param_string("mode").as_str() {
+        "synth" => synth(&mut node, &out),
+        "replay" => replay(&mut node, &out),
+        _ => relay(&mut node, &out),
+    }
+}
+
+/// A block-wise generator of the three body axes.
+enum Generator {
+    Sines([SineStream; 3], [Vec<f64>; 3]),
+    /// One synthesized period, played in a loop (the random-phase signal is periodic).
+    Periodic([Vec<f64>; 3]),
+}
+
+impl Generator {
+    fn sample(&mut self, n: usize) -> [f64; 3] {
+        match self {
+            Generator::Sines(streams, buf) => {
+                while buf[0].len() <= n {
+                    for (s, b) in streams.iter_mut().zip(buf.iter_mut()) {
+                        s.append_block(b);
+                    }
+                }
+                [buf[0][n], buf[1][n], buf[2][n]]
+            }
+            Generator::Periodic(p) => {
+                let i = n % p[0].len();
+                [p[0][i], p[1][i], p[2][i]]
+            }
+        }
+    }
+}
+
+fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
+    let loaded = config::load(&node.param_string("config_file")).map_err(NodeError)?;
+    let cfg = &loaded.config;
+    let rate_hz = match node.param_f64("rate_hz") {
+        r if r > 0.0 => r,
+        _ => cfg.plant_rate_hz,
+    };
+    let seed = match node.param_i64("seed") {
+        s if s >= 0 => s as u64,
+        _ => cfg.disturbance.seed,
+    };
+    let axes = &loaded.profile.axes;
+    let bands = |i: usize| &axes.get(eots_core::series::BodyAxis::ALL[i]).bands;
+    let mut generator = match cfg.disturbance.method {
+        SynthMethod::Sines => {
+            let s = |i: usize| {
+                SineStream::new(bands(i), rate_hz, seed, i as u64)
+                    .map_err(|e| NodeError(e.to_string()))
+            };
+            Generator::Sines([s(0)?, s(1)?, s(2)?], Default::default())
+        }
+        SynthMethod::RandomPhase => {
+            let period_s = cfg.simulation.duration_s.max(1.0);
+            let s = |i: usize| {
+                synthesize(
+                    bands(i),
+                    period_s,
+                    rate_hz,
+                    seed,
+                    i as u64,
+                    SynthMethod::RandomPhase,
+                )
+                .map(|x| x.samples)
+                .map_err(|e| NodeError(e.to_string()))
+            };
+            Generator::Periodic([s(0)?, s(1)?, s(2)?])
+        }
+    };
+    let duration_s = node.param_f64("duration_s");
+    let last = (duration_s > 0.0).then(|| (duration_s * rate_hz).round() as usize);
+    let frame = node.param_string("frame_id");
+    let mut clock = NodeClock::new(node)?;
+    let mut waiter = Waiter::new()?;
+    if let Some(s) = clock.subscription() {
+        waiter.watch(s)?;
+    }
+    node.info(&format!(
+        "synthesizing {} ({}, seed {seed}) at {rate_hz} Hz on {}{}",
+        loaded.name,
+        cfg.disturbance.method.name(),
+        node.resolve(topics::BASE_IMU),
+        if clock.is_sim() {
+            ", ahead of /clock"
+        } else {
+            ", paced by the wall clock"
+        }
+    ));
+    let stamp = |n: usize| (n as f64 * 1e9 / rate_hz).round() as i64;
+    let lookahead_ns = (node.param_f64("lookahead_s") * 1e9) as i64;
+    let start_wall = wall_ns();
+    let start = Instant::now();
+    let mut n = 0usize;
+    while node.running() && last.is_none_or(|l| n <= l) {
+        // Publish everything due: up to /clock + lookahead, or up to the wall time elapsed.
+        let due_ns = if clock.is_sim() {
+            clock.now_ns().unwrap_or(0) + lookahead_ns
+        } else {
+            start.elapsed().as_nanos() as i64
+        };
+        while stamp(n) <= due_ns && last.is_none_or(|l| n <= l) {
+            let t = if clock.is_sim() {
+                stamp(n)
+            } else {
+                start_wall + stamp(n)
+            };
+            let msg = Imu::angular_rate_only(header(t, &frame), generator.sample(n));
+            if let Err(e) = out.publish(msg) {
+                node.warn(&format!("publish failed: {e:?}"));
+            }
+            n += 1;
+        }
+        if clock.is_sim() {
+            waiter.wait(Duration::from_millis(50));
+        } else {
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+    node.info(&format!("published {n} samples"));
+    linger(node);
+    Ok(())
+}
+
+/// Give reliable readers time to take the last samples before the writer goes away.
+fn linger(node: &RosNode) {
+    let until = Instant::now() + Duration::from_millis(500);
+    while node.running() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
+    let path = node.param_string("bag");
+    if path.is_empty() {
+        return Err(NodeError(
+            "mode replay needs the parameter bag (a flight log path)".into(),
+        ));
+    }
+    let opts = eots_io::ReadOptions {
+        topic: Some(node.param_string("bag_topic")).filter(|t| !t.is_empty()),
+        ..Default::default()
+    };
+    let log = eots_io::read_flight_log(Path::new(&path), &opts, &mut |_, _| {})?;
+    let series: &RateSeries = &log.series;
+    if series.t_ns.len() < 2 {
+        return Err(NodeError(format!(
+            "{path}: fewer than two samples to replay"
+        )));
+    }
+    let factor = node.param_f64("rate_factor");
+    let t0 = series.t_ns[0] + (node.param_f64("start_offset_s") * 1e9) as i64;
+    let first = series.t_ns.partition_point(|&t| t < t0);
+    if first >= series.t_ns.len() {
+        return Err(NodeError(format!(
+            "{path}: start_offset_s is past the end of the log"
+        )));
+    }
+    let frame = node.param_string("frame_id");
+    let clock_pub: Option<Publisher<Clock>> = if node.param_bool("publish_clock") {
+        Some(node.publisher::<Clock>(topics::CLOCK, topics::reliable())?)
+    } else {
+        None
+    };
+    let looping = node.param_bool("loop");
+    node.info(&format!(
+        "replaying {} ({}) from {}, {} samples, x{factor}{}",
+        path,
+        log.source,
+        (series.t_ns[first] - series.t_ns[0]) as f64 * 1e-9,
+        series.t_ns.len() - first,
+        if looping { ", looping" } else { "" }
+    ));
+    let mut published = 0u64;
+    let mut lateness_ns: Vec<i64> = Vec::new();
+    'outer: loop {
+        let start = Instant::now();
+        let base = series.t_ns[first];
+        for i in first..series.t_ns.len() {
+            let due = Duration::from_nanos(((series.t_ns[i] - base) as f64 / factor) as u64);
+            loop {
+                if !node.running() {
+                    break 'outer;
+                }
+                let now = start.elapsed();
+                if now >= due {
+                    lateness_ns.push((now - due).as_nanos() as i64);
+                    break;
+                }
+                let left = due - now;
+                if left > Duration::from_micros(300) {
+                    std::thread::sleep(left - Duration::from_micros(200));
+                } else {
+                    std::hint::spin_loop();
+                }
+            }
+            let r = &series.rate_rad_s;
+            let stamp = if clock_pub.is_some() {
+                series.t_ns[i]
+            } else {
+                wall_ns()
+            };
+            let _ = out.publish(Imu::angular_rate_only(
+                header(stamp, &frame),
+                [r[0][i], r[1][i], r[2][i]],
+            ));
+            if let Some(c) = &clock_pub {
+                let _ = c.publish(Clock {
+                    clock: eots_msgs::builtin_interfaces::Time::from_nanos(series.t_ns[i])
+                        .unwrap_or_default(),
+                });
+            }
+            published += 1;
+        }
+        if !looping {
+            break;
+        }
+    }
+    lateness_ns.sort_unstable();
+    let q = |p: f64| {
+        lateness_ns
+            .get(((lateness_ns.len() as f64 - 1.0) * p) as usize)
+            .copied()
+            .unwrap_or(0) as f64
+            * 1e-3
+    };
+    node.info(&format!(
+        "replayed {published} samples; timing error p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
+        q(0.5),
+        q(0.99),
+        q(1.0)
+    ));
+    linger(node);
+    Ok(())
+}
+
+fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
+    let topic = node.param_string("input_topic");
+    let frame = node.param_string("frame_id");
+    let px4 = node.param_string("input_type") == "px4";
+    let mut waiter = Waiter::new()?;
+    node.info(&format!(
+        "relaying {} ({}) to {}",
+        node.resolve(&topic),
+        if px4 {
+            "px4_msgs/msg/VehicleAngularVelocity, FRD to FLU"
+        } else {
+            "sensor_msgs/msg/Imu"
+        },
+        node.resolve(topics::BASE_IMU)
+    ));
+    let mut relayed = 0u64;
+    let mut refused = 0u64;
+    let mut last_stamp: Option<i64> = None;
+    let mut forward =
+        |node: &RosNode, stamp: i64, xyz: [f64; 3], relayed: &mut u64, refused: &mut u64| {
+            if !xyz.iter().all(|v| v.is_finite()) || last_stamp.is_some_and(|t| stamp < t) {
+                *refused += 1;
+                if refused.is_power_of_two() {
+                    node.warn(&format!(
+                        "input refused (NaN/Inf or stamp going backwards); {refused} so far"
+                    ));
+                }
+                return;
+            }
+            last_stamp = Some(stamp);
+            let _ = out.publish(Imu::angular_rate_only(header(stamp, &frame), xyz));
+            *relayed += 1;
+        };
+    if px4 {
+        let mut sub = node.subscription::<VehicleAngularVelocity>(
+            &topic,
+            VehicleAngularVelocity::TYPE_NAME,
+            topics::sensor_data(),
+        )?;
+        waiter.watch(&mut sub)?;
+        while node.running() {
+            waiter.wait(Duration::from_millis(100));
+            while let Ok(Some((m, _))) = sub.take() {
+                // PX4 body frame is FRD; ROS base_link is FLU (REP 103): y and z change sign.
+                let xyz = [m.xyz[0] as f64, -(m.xyz[1] as f64), -(m.xyz[2] as f64)];
+                forward(node, wall_ns(), xyz, &mut relayed, &mut refused);
+            }
+        }
+    } else {
+        let mut sub = node.subscription::<Imu>(&topic, Imu::TYPE_NAME, topics::sensor_data())?;
+        waiter.watch(&mut sub)?;
+        while node.running() {
+            waiter.wait(Duration::from_millis(100));
+            while let Ok(Some((m, _))) = sub.take() {
+                let w = &m.angular_velocity;
+                let stamp = match m.header.stamp.to_nanos() {
+                    0 => wall_ns(),
+                    t => t,
+                };
+                forward(node, stamp, [w.x, w.y, w.z], &mut relayed, &mut refused);
+            }
+        }
+    }
+    node.info(&format!("relayed {relayed} samples, refused {refused}"));
+    Ok(())
+}

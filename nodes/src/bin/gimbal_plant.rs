@@ -1,0 +1,538 @@
+//! The simulated pan/tilt gimbal (paper §2.4): stick-slip plant per axis dragged by the drone's
+//! rate, motor torque from `gimbal/effort_command`, payload gyro out. Being a simulator it also
+//! publishes the true LOS error.
+//!
+//! Real-time mode paces the loop by the wall clock, as a gimbal on hardware. Lockstep mode
+//! publishes `/clock` and advances one control period only when the controller's command for
+//! that period and the disturbance samples it spans have arrived: deterministic, faster than
+//! real time, and bit for bit the in-process `eots simulate` of the same config.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
+use eots_core::simulate::AxisSim;
+use eots_msgs::builtin_interfaces::Time;
+use eots_msgs::eots_msgs::LosError;
+use eots_msgs::rosgraph_msgs::Clock;
+use eots_msgs::sensor_msgs::{Imu, JointState};
+use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::params::{self, ParamSpec};
+use eots_nodes::runtime::{NodeError, RosNode, run_node};
+use eots_nodes::sim_time::{header, wall_ns};
+use eots_nodes::wait::Waiter;
+use eots_nodes::{config, ros_args, topics};
+use ros2_client::{ParameterValue, Publisher};
+
+const NAME: &str = "gimbal_plant";
+
+fn specs() -> Vec<ParamSpec> {
+    vec![
+        params::string(
+            "config_file",
+            "",
+            "gimbal config YAML (\"\": the embedded paper config)",
+        ),
+        params::boolean(
+            "lockstep",
+            false,
+            "advance only when the period's command has arrived; publish /clock",
+        ),
+        params::double(
+            "duration_s",
+            0.0,
+            "stop after this simulated time, s (0: run until stopped)",
+        ),
+        params::double(
+            "watchdog_timeout_s",
+            0.05,
+            "no command for this long: zero torque, s",
+        ),
+        params::double(
+            "lockstep_timeout_s",
+            10.0,
+            "lockstep: give up when a command or disturbance sample is this late, s",
+        ),
+        params::string(
+            "payload_frame_id",
+            "gimbal_payload",
+            "frame of the payload gyro",
+        ),
+    ]
+}
+
+fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
+    match name {
+        "duration_s" => params::check_range(name, value, 0.0, 1e7).map(|_| ()),
+        "watchdog_timeout_s" => params::check_range(name, value, 1e-3, 60.0).map(|_| ()),
+        "lockstep_timeout_s" => params::check_range(name, value, 0.1, 3600.0).map(|_| ()),
+        _ => Ok(()),
+    }
+}
+
+/// Disturbance samples at the plant rate, by index, for both gimbal axes.
+struct BaseBuffer {
+    /// Index of `values.front()`.
+    first: u64,
+    values: VecDeque<[f64; 2]>,
+    rate_hz: f64,
+    body_index: [usize; 2],
+}
+
+impl BaseBuffer {
+    /// The sample index a stamp stands for, if it lies on the plant grid.
+    fn index(&self, t_ns: i64) -> Option<u64> {
+        let x = t_ns as f64 * 1e-9 * self.rate_hz;
+        let n = x.round();
+        ((x - n).abs() < 1e-3 && n >= 0.0).then_some(n as u64)
+    }
+
+    fn push(&mut self, imu: &Imu) -> Result<(), String> {
+        let w = &imu.angular_velocity;
+        let body = [w.x, w.y, w.z];
+        let v = [body[self.body_index[0]], body[self.body_index[1]]];
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err("disturbance sample with NaN/Inf refused".into());
+        }
+        let t = imu.header.stamp.to_nanos();
+        let n = self.index(t).ok_or_else(|| {
+            format!(
+                "disturbance stamp {t} ns is not on the {} Hz plant grid",
+                self.rate_hz
+            )
+        })?;
+        let next = self.first + self.values.len() as u64;
+        if n != next {
+            return Err(format!(
+                "disturbance sample {n} arrived, {next} expected (gap or time jump)"
+            ));
+        }
+        self.values.push_back(v);
+        Ok(())
+    }
+
+    /// Samples `from..=to` of one axis, if all are here.
+    fn span(&self, axis: usize, from: u64, to: u64) -> Option<Vec<f64>> {
+        if from < self.first || to >= self.first + self.values.len() as u64 {
+            return None;
+        }
+        Some(
+            (from..=to)
+                .map(|n| self.values[(n - self.first) as usize][axis])
+                .collect(),
+        )
+    }
+
+    fn drop_before(&mut self, n: u64) {
+        while self.first < n && !self.values.is_empty() {
+            self.values.pop_front();
+            self.first += 1;
+        }
+    }
+}
+
+struct Outputs {
+    clock: Publisher<Clock>,
+    gyro: Publisher<Imu>,
+    joints: Publisher<JointState>,
+    los: Publisher<LosError>,
+    frame: String,
+}
+
+impl Outputs {
+    fn publish(
+        &self,
+        t_ns: i64,
+        gyro: [f64; 2],
+        sims: &[AxisSim],
+        base_angle: [f64; 2],
+        base_rate: [f64; 2],
+    ) {
+        let mut imu = Imu::angular_rate_only(header(t_ns, &self.frame), [0.0, gyro[1], gyro[0]]);
+        imu.angular_velocity.x = 0.0;
+        let _ = self.gyro.publish(imu);
+        let s = [sims[0].state(), sims[1].state()];
+        let torque = [
+            sims[0].last_torque_and_friction_nm().0,
+            sims[1].last_torque_and_friction_nm().0,
+        ];
+        let _ = self.joints.publish(JointState {
+            header: header(t_ns, ""),
+            name: vec!["pan".into(), "tilt".into()],
+            position: vec![
+                s[0].angle_rad - base_angle[0],
+                s[1].angle_rad - base_angle[1],
+            ],
+            velocity: vec![
+                s[0].rate_rad_s - base_rate[0],
+                s[1].rate_rad_s - base_rate[1],
+            ],
+            effort: torque.to_vec(),
+        });
+        let _ = self.los.publish(LosError {
+            header: header(t_ns, &self.frame),
+            pan_rad: s[0].angle_rad,
+            tilt_rad: s[1].angle_rad,
+        });
+    }
+}
+
+fn main() {
+    run_node(NAME, run)
+}
+
+fn run() -> Result<(), NodeError> {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let pre = ros_args::parse(&argv, NAME).unwrap_or_default();
+    let config_file = match pre.parameters.get("config_file") {
+        Some(ParameterValue::String(s)) => s.clone(),
+        _ => String::new(),
+    };
+    let loaded = config::load(&config_file).map_err(NodeError)?;
+    let cfg: GimbalConfig = loaded.config.clone();
+    let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
+    let lockstep = node.param_bool("lockstep");
+    let duration_s = node.param_f64("duration_s");
+    let periods = (duration_s * cfg.loop_rate_hz).round() as u64;
+    let timing = cfg.timing();
+
+    let mut effort_sub = node.subscription::<Float64MultiArray>(
+        topics::EFFORT,
+        Float64MultiArray::TYPE_NAME,
+        topics::loop_stream_reader(),
+    )?;
+    let mut base_sub = node.subscription::<Imu>(
+        topics::BASE_IMU,
+        Imu::TYPE_NAME,
+        topics::loop_stream_reader(),
+    )?;
+    let out = Outputs {
+        clock: node.publisher::<Clock>(topics::CLOCK, topics::reliable())?,
+        gyro: node.publisher::<Imu>(topics::GYRO, topics::loop_stream())?,
+        joints: node.publisher::<JointState>(topics::JOINT_STATES, topics::reliable())?,
+        los: node.publisher::<LosError>(topics::LOS_ERROR, topics::loop_stream())?,
+        frame: node.param_string("payload_frame_id"),
+    };
+    let mut waiter = Waiter::new()?;
+    waiter.watch(&mut effort_sub)?;
+    waiter.watch(&mut base_sub)?;
+
+    let limits = [
+        cfg.pan.actuator.torque_limit_nm,
+        cfg.tilt.actuator.torque_limit_nm,
+    ];
+    let mut base = BaseBuffer {
+        first: 0,
+        values: VecDeque::new(),
+        rate_hz: cfg.plant_rate_hz,
+        body_index: [cfg.pan.base_axis.index(), cfg.tilt.base_axis.index()],
+    };
+    node.info(&format!(
+        "{}: {} mode, loop {} Hz, plant {} Hz, {}",
+        loaded.name,
+        if lockstep { "lockstep" } else { "real-time" },
+        cfg.loop_rate_hz,
+        cfg.plant_rate_hz,
+        if periods > 0 {
+            format!("{duration_s} s")
+        } else {
+            "until stopped".into()
+        }
+    ));
+    if lockstep {
+        run_lockstep(
+            &mut node,
+            &cfg,
+            &timing,
+            periods,
+            limits,
+            &mut base,
+            &mut base_sub,
+            &mut effort_sub,
+            &mut waiter,
+            &out,
+        )
+    } else {
+        run_realtime(
+            &mut node,
+            &cfg,
+            &timing,
+            periods,
+            limits,
+            &mut base_sub,
+            &mut effort_sub,
+            &mut waiter,
+            &out,
+        )
+    }
+}
+
+/// A command we accept: [pan, tilt], finite, within the configured torque limits. Anything
+/// else is refused so a stray publisher cannot drive the gimbal past its limits.
+fn check_command(cmd: &Float64MultiArray, limits: [f64; 2]) -> Result<[f64; 2], String> {
+    if cmd.data.len() != 2 {
+        return Err(format!(
+            "effort command has {} values, [pan, tilt] expected",
+            cmd.data.len()
+        ));
+    }
+    let c = [cmd.data[0], cmd.data[1]];
+    for i in 0..2 {
+        if !c[i].is_finite() || c[i].abs() > limits[i] * (1.0 + 1e-12) {
+            return Err(format!(
+                "effort {:?} N·m refused: outside ±{:?} N·m or not finite",
+                c, limits
+            ));
+        }
+    }
+    Ok(c)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_lockstep(
+    node: &mut RosNode,
+    cfg: &GimbalConfig,
+    timing: &eots_core::simulate::SimTiming,
+    periods: u64,
+    limits: [f64; 2],
+    base: &mut BaseBuffer,
+    base_sub: &mut ros2_client::Subscription<Imu>,
+    effort_sub: &mut ros2_client::Subscription<Float64MultiArray>,
+    waiter: &mut Waiter,
+    out: &Outputs,
+) -> Result<(), NodeError> {
+    let timeout = Duration::from_secs_f64(node.param_f64("lockstep_timeout_s"));
+    let sub = (cfg.plant_rate_hz / cfg.loop_rate_hz).round() as u64;
+    let drain_base = |base: &mut BaseBuffer, node: &RosNode| -> Result<(), NodeError> {
+        while let Ok(Some((imu, _))) = base_sub.take() {
+            base.push(&imu).map_err(|e| {
+                node.error(&e);
+                NodeError(e)
+            })?;
+        }
+        Ok(())
+    };
+    // Wait for the first disturbance sample to build the axes at rest on the moving base.
+    let start = Instant::now();
+    while base.values.is_empty() {
+        if !node.running() {
+            return Ok(());
+        }
+        if start.elapsed() > timeout {
+            return Err(NodeError(format!(
+                "lockstep: no disturbance on {} within {timeout:?}",
+                node.resolve(topics::BASE_IMU)
+            )));
+        }
+        waiter.wait(Duration::from_millis(20));
+        drain_base(base, node)?;
+    }
+    let mut sims = Vec::new();
+    for (i, &axis) in GimbalAxis::ALL.iter().enumerate() {
+        sims.push(AxisSim::new(
+            &cfg.axis_loop(axis),
+            timing,
+            base.values[0][i],
+            cfg.simulation.seed,
+            16 + axis as u64,
+        )?);
+    }
+    let mut base_angle = [0.0f64; 2];
+    let mut last_command = [0.0f64; 2];
+    let mut refused = 0u64;
+    let started = Instant::now();
+    let mut k = 0u64;
+    while periods == 0 || k < periods {
+        if !node.running() {
+            node.warn(&format!("stopped at step {k} of {periods}"));
+            return Ok(());
+        }
+        let t_ns = (k as f64 * 1e9 / cfg.loop_rate_hz).round() as i64;
+        let _ = out.clock.publish(Clock {
+            clock: Time::from_nanos(t_ns).unwrap_or_default(),
+        });
+        let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
+        let n0 = k * sub;
+        let base_now = [
+            base.span(0, n0, n0).map_or(0.0, |v| v[0]),
+            base.span(1, n0, n0).map_or(0.0, |v| v[0]),
+        ];
+        out.publish(t_ns, gyro, &sims, base_angle, base_now);
+        // This period's command, then the disturbance over the period.
+        let wait_from = Instant::now();
+        let command = loop {
+            match effort_sub.take() {
+                Ok(Some((cmd, _))) => match check_command(&cmd, limits) {
+                    Ok(c) => break c,
+                    Err(e) => {
+                        refused += 1;
+                        if refused.is_power_of_two() {
+                            node.warn(&format!("{e} ({refused} refused)"));
+                        }
+                        break last_command;
+                    }
+                },
+                Ok(None) => {}
+                Err(e) => node.warn(&format!("effort: {e:?}")),
+            }
+            if !node.running() {
+                return Ok(());
+            }
+            if wait_from.elapsed() > timeout {
+                return Err(NodeError(format!(
+                    "lockstep: no effort command for step {k} on {} within {timeout:?}",
+                    node.resolve(topics::EFFORT)
+                )));
+            }
+            waiter.wait(Duration::from_millis(20));
+        };
+        last_command = command;
+        let spans = loop {
+            drain_base(base, node)?;
+            if let (Some(a), Some(b)) = (base.span(0, n0, n0 + sub), base.span(1, n0, n0 + sub)) {
+                break [a, b];
+            }
+            if !node.running() {
+                return Ok(());
+            }
+            if wait_from.elapsed() > timeout {
+                return Err(NodeError(format!(
+                    "lockstep: disturbance samples up to {} missing",
+                    n0 + sub
+                )));
+            }
+            waiter.wait(Duration::from_millis(20));
+        };
+        for i in 0..2 {
+            // Trapezoid of the base rate: the joint angle is LOS minus the base's own angle.
+            base_angle[i] += spans[i]
+                .windows(2)
+                .map(|w| 0.5 * (w[0] + w[1]))
+                .sum::<f64>()
+                / cfg.plant_rate_hz;
+            sims[i].advance(command[i], &spans[i]);
+        }
+        base.drop_before(n0 + sub);
+        k += 1;
+    }
+    let wall = started.elapsed().as_secs_f64();
+    node.info(&format!(
+        "lockstep done: {k} steps in {wall:.2} s = {:.0} steps/s ({:.1}x real time), {refused} commands refused",
+        k as f64 / wall,
+        k as f64 / cfg.loop_rate_hz / wall
+    ));
+    // Let reliable readers take the last samples before the writers go away.
+    std::thread::sleep(Duration::from_millis(300));
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_realtime(
+    node: &mut RosNode,
+    cfg: &GimbalConfig,
+    timing: &eots_core::simulate::SimTiming,
+    periods: u64,
+    limits: [f64; 2],
+    base_sub: &mut ros2_client::Subscription<Imu>,
+    effort_sub: &mut ros2_client::Subscription<Float64MultiArray>,
+    waiter: &mut Waiter,
+    out: &Outputs,
+) -> Result<(), NodeError> {
+    // The transport is the delay on real time: the command read at a period's start was computed
+    // from the previous period's gyro.
+    let mut sims = Vec::new();
+    for &axis in &GimbalAxis::ALL {
+        let mut l = cfg.axis_loop(axis);
+        l.delay_samples = 0;
+        sims.push(AxisSim::new(
+            &l,
+            timing,
+            0.0,
+            cfg.simulation.seed,
+            16 + axis as u64,
+        )?);
+    }
+    let body = [cfg.pan.base_axis.index(), cfg.tilt.base_axis.index()];
+    let sub = sims[0].sub_steps();
+    let period = Duration::from_secs_f64(1.0 / cfg.loop_rate_hz);
+    let mut base_prev = [0.0f64; 2];
+    let mut base_latest = [0.0f64; 2];
+    let mut base_angle = [0.0f64; 2];
+    let mut command = [0.0f64; 2];
+    let mut last_command_at: Option<Instant> = None;
+    let mut watchdog_tripped = false;
+    let mut refused = 0u64;
+    let mut missed = 0u64;
+    let mut next = Instant::now();
+    let mut k = 0u64;
+    while node.running() && (periods == 0 || k < periods) {
+        while let Ok(Some((imu, _))) = base_sub.take() {
+            let w = &imu.angular_velocity;
+            let b = [w.x, w.y, w.z];
+            let v = [b[body[0]], b[body[1]]];
+            if v.iter().all(|x| x.is_finite()) {
+                base_latest = v;
+            }
+        }
+        while let Ok(Some((cmd, _))) = effort_sub.take() {
+            match check_command(&cmd, limits) {
+                Ok(c) => {
+                    command = c;
+                    last_command_at = Some(Instant::now());
+                }
+                Err(e) => {
+                    refused += 1;
+                    if refused.is_power_of_two() {
+                        node.warn(&format!("{e} ({refused} refused)"));
+                    }
+                }
+            }
+        }
+        let watchdog = Duration::from_secs_f64(node.param_f64("watchdog_timeout_s"));
+        let silent = last_command_at.is_none_or(|t| t.elapsed() > watchdog);
+        if silent && last_command_at.is_some() && !watchdog_tripped {
+            watchdog_tripped = true;
+            node.warn(&format!(
+                "watchdog: no effort command for {:.0} ms, torque set to zero",
+                watchdog.as_secs_f64() * 1e3
+            ));
+        } else if !silent && watchdog_tripped {
+            watchdog_tripped = false;
+            node.info("effort commands back: watchdog released");
+        }
+        let applied = if silent { [0.0; 2] } else { command };
+        let t_ns = wall_ns();
+        let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
+        out.publish(t_ns, gyro, &sims, base_angle, base_prev);
+        for i in 0..2 {
+            // The base rate ramps from the last period's value to the newest sample.
+            let span: Vec<f64> = (0..=sub)
+                .map(|j| base_prev[i] + (base_latest[i] - base_prev[i]) * j as f64 / sub as f64)
+                .collect();
+            base_angle[i] += 0.5 * (base_prev[i] + base_latest[i]) / cfg.loop_rate_hz;
+            sims[i].advance(applied[i], &span);
+        }
+        base_prev = base_latest;
+        k += 1;
+        next += period;
+        let now = Instant::now();
+        if now > next + period {
+            missed += 1;
+            next = now;
+        } else {
+            while Instant::now() < next {
+                let left = next.saturating_duration_since(Instant::now());
+                if left > Duration::from_micros(300) {
+                    waiter.wait(left - Duration::from_micros(200));
+                } else {
+                    std::hint::spin_loop();
+                }
+            }
+        }
+    }
+    node.info(&format!(
+        "real-time run: {k} periods, {missed} missed, {refused} commands refused"
+    ));
+    Ok(())
+}

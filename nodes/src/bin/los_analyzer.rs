@@ -1,0 +1,399 @@
+//! Running LOS figures per axis: RMS, peak and mean over a sliding window and a sliding Welch
+//! PSD, published at a configurable rate of the data's own time (so a lockstep run publishes
+//! the same frames every time), from the simulator's true LOS error or, for a real gimbal, from
+//! the payload gyro integrated through a high-pass. At shutdown (or once `duration_s` of data
+//! has arrived) it prints the run's LOS summary, computed by the same function as
+//! `eots simulate`, and can write it as JSON.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use eots_core::psd::{Detrend, Welch, WelchConfig, Window};
+use eots_core::simulate::LosStatistics as RunStatistics;
+use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
+use eots_msgs::sensor_msgs::Imu;
+use eots_nodes::params::{self, ParamSpec};
+use eots_nodes::runtime::{NodeError, RosNode, run_node};
+use eots_nodes::sim_time::header;
+use eots_nodes::wait::Waiter;
+use eots_nodes::{config, ros_args, topics};
+use ros2_client::{ParameterValue, Publisher};
+use serde::Serialize;
+
+const NAME: &str = "los_analyzer";
+const AXES: [&str; 2] = ["pan", "tilt"];
+
+fn specs(cfg: &eots_core::gimbal_config::GimbalConfig) -> Vec<ParamSpec> {
+    vec![
+        params::string(
+            "config_file",
+            "",
+            "gimbal config YAML for the loop rate and the measurement settings",
+        ),
+        params::string(
+            "source",
+            "truth",
+            "truth (gimbal/los_error) or gyro (integrate gimbal/gyro, high-passed)",
+        ),
+        params::double(
+            "settle_s",
+            cfg.simulation.settle_s,
+            "left out of the run summary, s",
+        ),
+        params::double(
+            "jitter_highpass_hz",
+            cfg.simulation.jitter_highpass_hz,
+            "jitter measured above this, Hz (0: about the mean)",
+        ),
+        params::double("window_s", 1.0, "sliding window of the running figures, s"),
+        params::double(
+            "publish_rate_hz",
+            2.0,
+            "running figures per second of data time",
+        ),
+        params::integer(
+            "psd_segment_length",
+            512,
+            "Welch segment length of the running PSD, samples",
+        ),
+        params::double(
+            "duration_s",
+            0.0,
+            "stop once this much data time has arrived, s (0: at shutdown)",
+        ),
+        params::string("summary_path", "", "write the run summary as JSON here"),
+    ]
+}
+
+fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
+    match (name, value) {
+        ("source", ParameterValue::String(s)) if s != "truth" && s != "gyro" => {
+            Err(format!("source must be truth or gyro, got {s:?}"))
+        }
+        ("window_s", v) => params::check_range(name, v, 0.01, 3600.0).map(|_| ()),
+        ("publish_rate_hz", v) => params::check_range(name, v, 0.01, 1000.0).map(|_| ()),
+        ("settle_s" | "duration_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
+        ("jitter_highpass_hz", v) => params::check_range(name, v, 0.0, 1e4).map(|_| ()),
+        ("psd_segment_length", ParameterValue::Integer(n)) if !(8..=1 << 20).contains(n) => Err(
+            format!("psd_segment_length must be in [8, 1048576], got {n}"),
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// The run summary of one axis, µrad (as `eots simulate --json` prints it).
+#[derive(Debug, Serialize)]
+struct AxisSummary {
+    samples: usize,
+    los_rms_urad: f64,
+    los_peak_urad: f64,
+    los_rms_wideband_urad: f64,
+    los_mean_urad: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Summary {
+    source: String,
+    loop_rate_hz: f64,
+    settle_s: f64,
+    jitter_highpass_hz: f64,
+    duration_s: f64,
+    gaps: u64,
+    rejected: u64,
+    axes: std::collections::BTreeMap<String, AxisSummary>,
+}
+
+/// Gyro rate → LOS angle for a real gimbal: integrate, with a first-order high-pass to keep the
+/// gyro bias from drifting it away.
+struct GyroIntegrator {
+    angle: [f64; 2],
+    corner_hz: f64,
+}
+
+impl GyroIntegrator {
+    fn step(&mut self, rate: [f64; 2], dt: f64) -> [f64; 2] {
+        let leak = (-std::f64::consts::TAU * self.corner_hz * dt).exp();
+        for i in 0..2 {
+            self.angle[i] = leak * self.angle[i] + rate[i] * dt;
+        }
+        self.angle
+    }
+}
+
+fn main() {
+    run_node(NAME, run)
+}
+
+fn run() -> Result<(), NodeError> {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let pre = ros_args::parse(&argv, NAME).unwrap_or_default();
+    let config_file = match pre.parameters.get("config_file") {
+        Some(ParameterValue::String(s)) => s.clone(),
+        _ => String::new(),
+    };
+    let loaded = config::load(&config_file).map_err(NodeError)?;
+    let cfg = &loaded.config;
+    let mut node = RosNode::start(NAME, &specs(cfg), Arc::new(validate))?;
+    let rate_hz = cfg.loop_rate_hz;
+    let from_gyro = node.param_string("source") == "gyro";
+    let stats_pub = node.publisher::<LosStatistics>(topics::LOS_STATISTICS, topics::reliable())?;
+    let psd_pub = node.publisher::<PsdFrame>(topics::LOS_PSD, topics::reliable())?;
+    let mut waiter = Waiter::new()?;
+    let mut truth_sub = None;
+    let mut gyro_sub = None;
+    if from_gyro {
+        let mut s =
+            node.subscription::<Imu>(topics::GYRO, Imu::TYPE_NAME, topics::loop_stream_reader())?;
+        waiter.watch(&mut s)?;
+        gyro_sub = Some(s);
+    } else {
+        let mut s = node.subscription::<LosError>(
+            topics::LOS_ERROR,
+            LosError::TYPE_NAME,
+            topics::loop_stream_reader(),
+        )?;
+        waiter.watch(&mut s)?;
+        truth_sub = Some(s);
+    }
+    node.info(&format!(
+        "analyzing {} at {rate_hz} Hz",
+        node.resolve(if from_gyro {
+            topics::GYRO
+        } else {
+            topics::LOS_ERROR
+        })
+    ));
+    let mut series: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    let mut window: [VecDeque<f64>; 2] = [VecDeque::new(), VecDeque::new()];
+    let mut since_start = [(0u64, 0.0f64, 0.0f64); 2]; // Welford: n, mean, M2
+    let mut integrator = GyroIntegrator {
+        angle: [0.0; 2],
+        corner_hz: node.param_f64("jitter_highpass_hz").max(0.01),
+    };
+    let mut last_stamp: Option<i64> = None;
+    let mut first_stamp: Option<i64> = None;
+    let (mut gaps, mut rejected) = (0u64, 0u64);
+    let mut next_publish_ns: Option<i64> = None;
+    let duration_s = node.param_f64("duration_s");
+    let expected = (duration_s * rate_hz).round() as usize;
+    let mut last_data = Instant::now();
+    'run: while node.running() {
+        waiter.wait(Duration::from_millis(50));
+        let mut samples: Vec<(i64, [f64; 2])> = Vec::new();
+        if let Some(s) = &truth_sub {
+            while let Ok(Some((m, _))) = s.take() {
+                samples.push((m.header.stamp.to_nanos(), [m.pan_rad, m.tilt_rad]));
+            }
+        }
+        if let Some(s) = &gyro_sub {
+            while let Ok(Some((m, _))) = s.take() {
+                let w = &m.angular_velocity;
+                samples.push((m.header.stamp.to_nanos(), [w.z, w.y]));
+            }
+        }
+        if !samples.is_empty() {
+            last_data = Instant::now();
+        }
+        for (t, mut v) in samples {
+            if !v.iter().all(|x| x.is_finite()) || last_stamp.is_some_and(|l| t <= l) {
+                rejected += 1;
+                if rejected.is_power_of_two() {
+                    node.warn(&format!(
+                        "LOS sample refused (NaN/Inf or stamp not increasing); {rejected} so far"
+                    ));
+                }
+                continue;
+            }
+            if let Some(l) = last_stamp {
+                let dt_s = (t - l) as f64 * 1e-9;
+                if dt_s > 1.5 / rate_hz {
+                    gaps += 1;
+                    node.warn(&format!(
+                        "gap of {:.1} ms in the LOS stream before t = {:.3} s",
+                        dt_s * 1e3,
+                        t as f64 * 1e-9
+                    ));
+                }
+                if from_gyro {
+                    v = integrator.step(v, dt_s.min(10.0 / rate_hz));
+                }
+            } else if from_gyro {
+                v = [0.0; 2];
+            }
+            last_stamp = Some(t);
+            first_stamp.get_or_insert(t);
+            let window_len = (node.param_f64("window_s") * rate_hz).round().max(2.0) as usize;
+            for i in 0..2 {
+                series[i].push(v[i]);
+                window[i].push_back(v[i]);
+                while window[i].len() > window_len {
+                    window[i].pop_front();
+                }
+                let (n, mean, m2) = &mut since_start[i];
+                *n += 1;
+                let d = v[i] - *mean;
+                *mean += d / *n as f64;
+                *m2 += d * (v[i] - *mean);
+            }
+            let due = next_publish_ns.get_or_insert(t);
+            if t >= *due {
+                *due = t + (1e9 / node.param_f64("publish_rate_hz")) as i64;
+                publish_running(
+                    &node,
+                    t,
+                    &window,
+                    &since_start,
+                    gaps,
+                    rejected,
+                    rate_hz,
+                    &stats_pub,
+                    &psd_pub,
+                );
+            }
+            if expected > 0 && series[0].len() >= expected {
+                break 'run;
+            }
+        }
+        if expected > 0 && !series[0].is_empty() && last_data.elapsed() > Duration::from_secs(30) {
+            node.warn("no LOS data for 30 s: stopping before duration_s was reached");
+            break;
+        }
+    }
+    let summary = Summary {
+        source: if from_gyro {
+            "gyro".into()
+        } else {
+            "truth".into()
+        },
+        loop_rate_hz: rate_hz,
+        settle_s: node.param_f64("settle_s"),
+        jitter_highpass_hz: node.param_f64("jitter_highpass_hz"),
+        duration_s: series[0].len() as f64 / rate_hz,
+        gaps,
+        rejected,
+        axes: AXES
+            .iter()
+            .zip(&series)
+            .filter_map(|(name, s)| {
+                let st = RunStatistics::of(
+                    s,
+                    rate_hz,
+                    node.param_f64("settle_s"),
+                    node.param_f64("jitter_highpass_hz"),
+                )
+                .ok()?;
+                Some((
+                    name.to_string(),
+                    AxisSummary {
+                        samples: s.len(),
+                        los_rms_urad: st.rms_rad * 1e6,
+                        los_peak_urad: st.peak_rad * 1e6,
+                        los_rms_wideband_urad: st.rms_wideband_rad * 1e6,
+                        los_mean_urad: st.mean_rad * 1e6,
+                    },
+                ))
+            })
+            .collect(),
+    };
+    print_table(&summary);
+    let path = node.param_string("summary_path");
+    if !path.is_empty() {
+        let text = serde_json::to_string_pretty(&summary).map_err(|e| NodeError(e.to_string()))?;
+        let partial = format!("{path}.partial");
+        std::fs::write(&partial, text + "\n")
+            .and_then(|()| std::fs::rename(&partial, &path))
+            .map_err(|e| NodeError(format!("{path}: {e}")))?;
+    }
+    if summary.axes.is_empty() {
+        node.warn("no LOS data long enough for a summary (shorter than settle_s)");
+    }
+    Ok(())
+}
+
+fn print_table(s: &Summary) {
+    println!(
+        "LOS summary ({}, {:.1} s of data, settle {} s, jitter above {} Hz, {} gaps, {} refused)",
+        s.source, s.duration_s, s.settle_s, s.jitter_highpass_hz, s.gaps, s.rejected
+    );
+    println!(
+        "  {:<5} {:>8} {:>14} {:>14} {:>20} {:>14}",
+        "axis",
+        "samples",
+        "los_rms_urad",
+        "los_peak_urad",
+        "los_rms_wideband_urad",
+        "los_mean_urad"
+    );
+    for (name, a) in &s.axes {
+        println!(
+            "  {:<5} {:>8} {:>14.3} {:>14.3} {:>20.3} {:>14.3}",
+            name,
+            a.samples,
+            a.los_rms_urad,
+            a.los_peak_urad,
+            a.los_rms_wideband_urad,
+            a.los_mean_urad
+        );
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn publish_running(
+    node: &RosNode,
+    t_ns: i64,
+    window: &[VecDeque<f64>; 2],
+    since_start: &[(u64, f64, f64); 2],
+    gaps: u64,
+    rejected: u64,
+    rate_hz: f64,
+    stats_pub: &Publisher<LosStatistics>,
+    psd_pub: &Publisher<PsdFrame>,
+) {
+    for (i, axis) in AXES.iter().enumerate() {
+        let w: Vec<f64> = window[i].iter().copied().collect();
+        let n = w.len().max(1) as f64;
+        let mean = w.iter().sum::<f64>() / n;
+        let rms = (w.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        let peak = w.iter().fold(0.0f64, |a, x| a.max((x - mean).abs()));
+        let (count, _, m2) = since_start[i];
+        let _ = stats_pub.publish(LosStatistics {
+            header: header(t_ns, ""),
+            axis: axis.to_string(),
+            window_s: w.len() as f64 / rate_hz,
+            sample_count: w.len() as u64,
+            los_rms_rad: rms,
+            los_peak_rad: peak,
+            los_mean_rad: mean,
+            los_rms_since_start_rad: if count > 0 {
+                (m2 / count as f64).sqrt()
+            } else {
+                0.0
+            },
+            gap_count: gaps,
+            rejected_count: rejected,
+        });
+        let seg = (node.param_i64("psd_segment_length").max(8) as usize).min(w.len());
+        if seg < 8 {
+            continue;
+        }
+        let welch = Welch::new(WelchConfig {
+            segment_len: seg,
+            overlap_len: seg / 2,
+            window: Window::Hann,
+            detrend: Detrend::Constant,
+        });
+        if let Ok(psd) = welch.and_then(|wl| wl.psd(&w, rate_hz)) {
+            let _ = psd_pub.publish(PsdFrame {
+                header: header(t_ns, ""),
+                axis: axis.to_string(),
+                sample_rate_hz: rate_hz,
+                frequency_resolution_hz: psd.df_hz,
+                segment_length: seg as u32,
+                segments_averaged: psd.segments as u32,
+                frequency_hz: psd.frequencies_hz(),
+                psd_rad2_per_hz: psd.density,
+            });
+        }
+    }
+}

@@ -1,0 +1,296 @@
+//! The pan/tilt rate loops on the payload gyro (paper §2.3): each gyro sample gives one effort
+//! command. Every gain and limit is a ROS 2 parameter, checked when set (field ranges of the
+//! gimbal config, and the discrete loop must stay stable) with the reason returned to the caller.
+//! A stale gyro stream gives zero effort and a warning.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use eots_core::gimbal_config::{GimbalAxis, GimbalConfig, shape_from_key};
+use eots_core::rate_loop::DiscreteRateController;
+use eots_msgs::sensor_msgs::Imu;
+use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::params::{self, ParamSpec};
+use eots_nodes::runtime::{NodeError, RosNode, run_node};
+use eots_nodes::wait::Waiter;
+use eots_nodes::{config, ros_args, topics};
+use ros2_client::ParameterValue;
+
+const NAME: &str = "stabilization_controller";
+
+fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
+    let mut v = vec![
+        params::string(
+            "config_file",
+            "",
+            "gimbal config YAML (\"\": the embedded paper config)",
+        ),
+        params::double(
+            "stale_timeout_s",
+            0.05,
+            "gyro silence after which effort is zeroed, s",
+        ),
+        params::boolean(
+            "follow_rate_command",
+            false,
+            "track gimbal/rate_command instead of zero rate",
+        ),
+    ];
+    for axis in GimbalAxis::ALL {
+        let a = cfg.axis(axis);
+        let c = &a.controller;
+        let p = |field: &str| format!("{}.{field}", axis.name());
+        v.push(params::string(
+            p("shape"),
+            c.shape.key(),
+            "p, pi, pi_lpf, pi_lead or pi_lpf_lead",
+        ));
+        v.push(params::double(
+            p("kp_nm_s_per_rad"),
+            c.kp_nm_s_per_rad,
+            "proportional gain, N·m·s/rad",
+        ));
+        v.push(params::double(
+            p("integrator_hz"),
+            c.integrator_hz,
+            "PI corner, Hz",
+        ));
+        v.push(params::double(
+            p("boost_hz"),
+            c.boost_hz,
+            "low-frequency boost (LPF) corner, Hz",
+        ));
+        v.push(params::double(
+            p("lead_zero_hz"),
+            c.lead_zero_hz,
+            "lead zero, Hz",
+        ));
+        v.push(params::double(
+            p("lead_pole_hz"),
+            c.lead_pole_hz,
+            "lead pole, Hz",
+        ));
+        v.push(params::double(
+            p("torque_limit_nm"),
+            a.actuator.torque_limit_nm,
+            "output saturation, N·m",
+        ));
+    }
+    v
+}
+
+/// `config` with parameter `name` set to `value`, checked as a config is, plus stability of the
+/// discrete loop with delay.
+fn apply(
+    config: &GimbalConfig,
+    name: &str,
+    value: &ParameterValue,
+) -> Result<GimbalConfig, String> {
+    let mut cfg = config.clone();
+    let Some((axis_name, field)) = name.split_once('.') else {
+        return match name {
+            "stale_timeout_s" => params::check_range(name, value, 1e-3, 10.0).map(|_| cfg),
+            _ => Ok(cfg),
+        };
+    };
+    let axis = match axis_name {
+        "pan" => GimbalAxis::Pan,
+        "tilt" => GimbalAxis::Tilt,
+        _ => return Err(format!("unknown parameter {name}")),
+    };
+    let a = cfg.axis_mut(axis);
+    let c = &mut a.controller;
+    let number = || params::check_range(name, value, f64::MIN, f64::MAX);
+    match field {
+        "shape" => {
+            let ParameterValue::String(key) = value else {
+                return Err(format!("{name} must be a string"));
+            };
+            c.shape = shape_from_key(key).ok_or_else(|| {
+                format!("{name}: unknown shape {key:?} (p, pi, pi_lpf, pi_lead, pi_lpf_lead)")
+            })?;
+        }
+        "kp_nm_s_per_rad" => c.kp_nm_s_per_rad = number()?,
+        "integrator_hz" => c.integrator_hz = number()?,
+        "boost_hz" => c.boost_hz = number()?,
+        "lead_zero_hz" => c.lead_zero_hz = number()?,
+        "lead_pole_hz" => c.lead_pole_hz = number()?,
+        "torque_limit_nm" => a.actuator.torque_limit_nm = number()?,
+        _ => return Err(format!("unknown parameter {name}")),
+    }
+    cfg.validate().map_err(|e| e.to_string())?;
+    let margins = cfg.loop_model(axis).margins(&cfg.axis(axis).controller);
+    if !(margins.gain_margin_db > 0.0) {
+        return Err(format!(
+            "{name}: the {} loop would be unstable (gain margin {:.1} dB)",
+            axis.name(),
+            margins.gain_margin_db
+        ));
+    }
+    Ok(cfg)
+}
+
+fn main() {
+    run_node(NAME, run)
+}
+
+fn run() -> Result<(), NodeError> {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let pre = ros_args::parse(&argv, NAME).unwrap_or_default();
+    let config_file = match pre.parameters.get("config_file") {
+        Some(ParameterValue::String(s)) => s.clone(),
+        _ => String::new(),
+    };
+    let loaded = config::load(&config_file).map_err(NodeError)?;
+    let shared = Arc::new(Mutex::new(loaded.config.clone()));
+    let for_validator = Arc::clone(&shared);
+    let validator: params::Validator = Arc::new(move |name, value| {
+        let cfg = for_validator
+            .lock()
+            .map_err(|_| "internal lock".to_string())?;
+        apply(&cfg, name, value).map(|_| ())
+    });
+    // Start-up values go through the validator one by one, each on top of the previous ones.
+    let mut node = RosNode::start(NAME, &specs(&loaded.config), Arc::clone(&validator))?;
+    {
+        let mut cfg = shared
+            .lock()
+            .map_err(|_| NodeError("internal lock".into()))?;
+        for (k, v) in &node.args.parameters {
+            *cfg = apply(&cfg, k, v).map_err(|e| NodeError(format!("parameter {k}: {e}")))?;
+        }
+    }
+    let cfg0 = shared
+        .lock()
+        .map_err(|_| NodeError("internal lock".into()))?
+        .clone();
+    let mut loops: Vec<DiscreteRateController> = GimbalAxis::ALL
+        .iter()
+        .map(|&a| {
+            DiscreteRateController::new(
+                cfg0.axis(a).controller,
+                cfg0.loop_rate_hz,
+                cfg0.axis(a).actuator.torque_limit_nm,
+            )
+        })
+        .collect();
+
+    let mut gyro =
+        node.subscription::<Imu>(topics::GYRO, Imu::TYPE_NAME, topics::loop_stream_reader())?;
+    let mut rate_cmd = node.subscription::<Float64MultiArray>(
+        topics::RATE_COMMAND,
+        Float64MultiArray::TYPE_NAME,
+        topics::reliable_reader(10),
+    )?;
+    let effort = node.publisher::<Float64MultiArray>(topics::EFFORT, topics::loop_stream())?;
+    let mut waiter = Waiter::new()?;
+    waiter.watch(&mut gyro)?;
+    waiter.watch(&mut rate_cmd)?;
+    node.info(&format!(
+        "{} at {} Hz on {}: pan {} kp {}, tilt {} kp {}",
+        loaded.name,
+        cfg0.loop_rate_hz,
+        node.resolve(topics::GYRO),
+        cfg0.pan.controller.shape.key(),
+        cfg0.pan.controller.kp_nm_s_per_rad,
+        cfg0.tilt.controller.shape.key(),
+        cfg0.tilt.controller.kp_nm_s_per_rad
+    ));
+
+    let mut target = [0.0f64; 2];
+    let mut last_gyro = Instant::now();
+    let mut last_stamp_ns: Option<i64> = None;
+    let mut stale = false;
+    let mut rejected = 0u64;
+    let mut updates = 0u64;
+    let stale_timeout =
+        |node: &RosNode| Duration::from_secs_f64(node.param_f64("stale_timeout_s").max(1e-3));
+    while node.running() {
+        waiter.wait(Duration::from_millis(5));
+        // Parameters set at run time: already validated, now applied without resetting state.
+        while let Ok((name, value)) = node.parameter_changes.try_recv() {
+            let mut cfg = shared
+                .lock()
+                .map_err(|_| NodeError("internal lock".into()))?;
+            match apply(&cfg, &name, &value) {
+                // The services also report the start-up values once: nothing to do for those.
+                Ok(new) if new != *cfg => {
+                    *cfg = new;
+                    for (i, &a) in GimbalAxis::ALL.iter().enumerate() {
+                        loops[i]
+                            .retune(cfg.axis(a).controller, cfg.axis(a).actuator.torque_limit_nm);
+                    }
+                    node.info(&format!("{name} set to {}", params::show(&value)));
+                }
+                Ok(_) => {}
+                Err(e) => node.warn(&format!("{name}: {e}")),
+            }
+        }
+        if node.param_bool("follow_rate_command") {
+            while let Ok(Some((cmd, _))) = rate_cmd.take() {
+                if cmd.data.len() == 2 && cmd.data.iter().all(|v| v.is_finite()) {
+                    target = [cmd.data[0], cmd.data[1]];
+                } else {
+                    rejected += 1;
+                    node.warn("rate command refused: it must be [pan, tilt], finite, rad/s");
+                }
+            }
+        } else {
+            while let Ok(Some(_)) = rate_cmd.take() {}
+            target = [0.0; 2];
+        }
+        loop {
+            let sample = match gyro.take() {
+                Ok(Some((imu, _))) => imu,
+                Ok(None) => break,
+                Err(e) => {
+                    node.warn(&format!("gyro: {e:?}"));
+                    break;
+                }
+            };
+            let stamp = sample.header.stamp.to_nanos();
+            let w = &sample.angular_velocity;
+            let measured = [w.z, w.y]; // pan about z, tilt about y
+            if !measured.iter().all(|v| v.is_finite()) || last_stamp_ns.is_some_and(|t| stamp <= t)
+            {
+                rejected += 1;
+                if rejected.is_power_of_two() {
+                    node.warn(&format!(
+                        "gyro sample refused (NaN/Inf or stamp not increasing); {rejected} so far"
+                    ));
+                }
+                continue;
+            }
+            last_stamp_ns = Some(stamp);
+            last_gyro = Instant::now();
+            if stale {
+                stale = false;
+                node.info("gyro back: loop closed again");
+            }
+            let torque: Vec<f64> = (0..2)
+                .map(|i| loops[i].update(target[i] - measured[i]))
+                .collect();
+            if let Err(e) = effort.publish(Float64MultiArray::from_data(torque)) {
+                node.warn(&format!("effort publish failed: {e:?}"));
+            }
+            updates += 1;
+        }
+        // On sim time the gyro pauses whenever the simulation does: no staleness by the wall clock.
+        if !stale
+            && updates > 0
+            && !node.use_sim_time()
+            && last_gyro.elapsed() > stale_timeout(&node)
+        {
+            stale = true;
+            node.warn(&format!(
+                "no gyro for {:.0} ms: effort set to zero until it returns",
+                last_gyro.elapsed().as_secs_f64() * 1e3
+            ));
+            let _ = effort.publish(Float64MultiArray::from_data(vec![0.0, 0.0]));
+        }
+    }
+    node.info(&format!(
+        "stopped after {updates} updates, {rejected} refused inputs"
+    ));
+    Ok(())
+}

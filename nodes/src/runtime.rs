@@ -1,0 +1,394 @@
+//! What every node of the suite does the same way: read its ROS arguments, join the DDS domain
+//! as rclpy would (`ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`), declare its parameters with
+//! the standard parameter services, resolve and remap topic names, log to stderr and `/rosout`,
+//! and stop cleanly on SIGINT/SIGTERM.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue,
+    Publisher, QosProfile, Subscription, dds::rustdds::DomainParticipantBuilder, ros2::LogLevel,
+};
+use serde::{Serialize, de::DeserializeOwned};
+
+use crate::params::{ParamSpec, Validator};
+use crate::ros_args::{self, RosArgs};
+
+/// A node's failure to start or run: one line for the user, exit code 2.
+#[derive(Debug)]
+pub struct NodeError(pub String);
+
+impl<E: std::fmt::Display> From<E> for NodeError {
+    fn from(e: E) -> Self {
+        NodeError(e.to_string())
+    }
+}
+
+/// How far DDS discovery reaches, from `ROS_AUTOMATIC_DISCOVERY_RANGE` (Iron and later) or the
+/// older `ROS_LOCALHOST_ONLY=1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DiscoveryRange {
+    /// Only this host: multicast and unicast locators on loopback.
+    Localhost,
+    /// The default: every interface.
+    Subnet,
+}
+
+/// The domain id and discovery range the environment asks for, as rcl reads them.
+pub fn dds_environment() -> Result<(u16, DiscoveryRange), NodeError> {
+    let domain = match std::env::var("ROS_DOMAIN_ID") {
+        Ok(v) if !v.trim().is_empty() => v
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or_else(|| NodeError(format!("ROS_DOMAIN_ID={v:?}: must be an integer 0..232")))?,
+        _ => 0,
+    };
+    let range = match std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .unwrap_or_default()
+        .to_ascii_uppercase()
+        .as_str()
+    {
+        "LOCALHOST" | "OFF" => DiscoveryRange::Localhost,
+        "" | "SUBNET" | "SYSTEM_DEFAULT" => {
+            if std::env::var("ROS_LOCALHOST_ONLY").as_deref() == Ok("1") {
+                DiscoveryRange::Localhost
+            } else {
+                DiscoveryRange::Subnet
+            }
+        }
+        other => {
+            return Err(NodeError(format!(
+                "ROS_AUTOMATIC_DISCOVERY_RANGE={other:?}: expected SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT"
+            )));
+        }
+    };
+    Ok((domain, range))
+}
+
+/// A DDS context honouring the environment. `Context::new()` would always join domain 0 on every
+/// interface.
+pub fn dds_context() -> Result<Context, NodeError> {
+    let (domain, range) = dds_environment()?;
+    let participant = match range {
+        DiscoveryRange::Localhost => DomainParticipantBuilder::new(domain)
+            .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
+            .build()?,
+        DiscoveryRange::Subnet => DomainParticipantBuilder::new(domain).build()?,
+    };
+    let _ = ContextOptions::new; // the builder above is ContextOptions plus the network filter
+    Ok(Context::from_domain_participant(participant)?)
+}
+
+/// Set by SIGINT/SIGTERM; every node loop checks it.
+pub fn shutdown_flag() -> Result<Arc<AtomicBool>, NodeError> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&flag))?;
+    }
+    Ok(flag)
+}
+
+/// A running node: the ros2-client node with its spinner thread, its parameters and names.
+pub struct RosNode {
+    pub node: Node,
+    pub args: RosArgs,
+    namespace: String,
+    name: String,
+    /// Parameter changes accepted at run time through the parameter services.
+    pub parameter_changes: Receiver<(String, ParameterValue)>,
+    pub shutdown: Arc<AtomicBool>,
+    min_level: LogLevel,
+}
+
+impl RosNode {
+    /// Start node `default_name` (unless `__node:=` renames it) with its declared parameters.
+    /// Values from `--params-file`/`-p` replace the defaults after passing `validate`; unknown
+    /// names are refused, so a typo cannot silently leave a default in place.
+    pub fn start(
+        default_name: &str,
+        specs: &[ParamSpec],
+        validate: Validator,
+    ) -> Result<RosNode, NodeError> {
+        let argv: Vec<String> = std::env::args().skip(1).collect();
+        let args = match ros_args::parse(&argv, default_name) {
+            Ok(a) => a,
+            Err(e) if e == "help" => {
+                print_help(default_name, specs);
+                std::process::exit(0);
+            }
+            Err(e) => return Err(NodeError(e)),
+        };
+        let name = args.node_name.clone().unwrap_or(default_name.into());
+        let namespace = args.namespace.clone().unwrap_or("/".into());
+        let mut values: BTreeMap<String, ParameterValue> = specs
+            .iter()
+            .map(|s| (s.name.clone(), s.default.clone()))
+            .collect();
+        values.insert("use_sim_time".into(), ParameterValue::Boolean(false));
+        for (k, v) in &args.parameters {
+            let Some(current) = values.get(k) else {
+                return Err(NodeError(format!(
+                    "parameter {k:?} is not a parameter of {name} (see --help)"
+                )));
+            };
+            let v = crate::params::coerce(current, v)
+                .map_err(|reason| NodeError(format!("parameter {k}: {reason}")))?;
+            validate(k, &v).map_err(|reason| NodeError(format!("parameter {k}: {reason}")))?;
+            values.insert(k.clone(), v);
+        }
+        let context = dds_context()?;
+        let (tx, rx) = channel();
+        let validate_at_runtime = Arc::clone(&validate);
+        let mut options = NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(true)
+            .parameter_validator(Box::new(move |name, value| {
+                validate_at_runtime(name, value)
+            }))
+            .parameter_set_action(Box::new(move |name, value| {
+                let _ = tx.send((name.to_string(), value.clone()));
+                Ok(())
+            }));
+        for (k, v) in &values {
+            if k != "use_sim_time" {
+                options = options.declare_parameter(k, v.clone());
+            }
+        }
+        let node_name = NodeName::new(&namespace, &name)
+            .map_err(|e| NodeError(format!("node name {namespace}/{name}: {e:?}")))?;
+        let mut node = context
+            .new_node(node_name, options)
+            .map_err(|e| NodeError(format!("cannot create node {name}: {e:?}")))?;
+        if let Some(ParameterValue::Boolean(b)) = values.get("use_sim_time") {
+            let _ = node.set_parameter("use_sim_time", ParameterValue::Boolean(*b));
+        }
+        let spinner = node
+            .spinner()
+            .map_err(|e| NodeError(format!("cannot start the node's spinner: {e:?}")))?;
+        std::thread::Builder::new()
+            .name("ros-spinner".into())
+            .spawn(move || {
+                let _ = futures::executor::block_on(spinner.spin());
+            })?;
+        let min_level = match args.log_level.as_deref() {
+            Some("debug") => LogLevel::Debug,
+            Some("warn") => LogLevel::Warn,
+            Some("error") => LogLevel::Error,
+            Some("fatal") => LogLevel::Fatal,
+            _ => LogLevel::Info,
+        };
+        Ok(RosNode {
+            node,
+            args,
+            namespace,
+            name,
+            parameter_changes: rx,
+            shutdown: shutdown_flag()?,
+            min_level,
+        })
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn running(&self) -> bool {
+        !self.shutdown.load(Ordering::Relaxed)
+    }
+
+    /// The current value of a declared parameter.
+    pub fn param(&self, name: &str) -> ParameterValue {
+        self.node
+            .get_parameter(name)
+            .unwrap_or(ParameterValue::NotSet)
+    }
+
+    pub fn param_f64(&self, name: &str) -> f64 {
+        match self.param(name) {
+            ParameterValue::Double(v) => v,
+            ParameterValue::Integer(v) => v as f64,
+            _ => f64::NAN,
+        }
+    }
+
+    pub fn param_i64(&self, name: &str) -> i64 {
+        match self.param(name) {
+            ParameterValue::Integer(v) => v,
+            _ => 0,
+        }
+    }
+
+    pub fn param_bool(&self, name: &str) -> bool {
+        matches!(self.param(name), ParameterValue::Boolean(true))
+    }
+
+    pub fn param_string(&self, name: &str) -> String {
+        match self.param(name) {
+            ParameterValue::String(s) => s,
+            _ => String::new(),
+        }
+    }
+
+    pub fn param_strings(&self, name: &str) -> Vec<String> {
+        match self.param(name) {
+            ParameterValue::StringArray(v) => v,
+            _ => Vec::new(),
+        }
+    }
+
+    pub fn use_sim_time(&self) -> bool {
+        self.param_bool("use_sim_time")
+    }
+
+    /// `name` resolved as rcl does (relative to the namespace, `~/` to the node) and then
+    /// remapped by the first matching `-r FROM:=TO`.
+    pub fn resolve(&self, name: &str) -> String {
+        let resolved = resolve_name(&self.namespace, &self.name, name);
+        for (from, to) in &self.args.remaps {
+            if from == name || resolve_name(&self.namespace, &self.name, from) == resolved {
+                return resolve_name(&self.namespace, &self.name, to);
+            }
+        }
+        resolved
+    }
+
+    fn topic(
+        &self,
+        name: &str,
+        type_name: &str,
+        qos: &QosProfile,
+    ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
+        let full = self.resolve(name);
+        let ros_name =
+            Name::parse(&full).map_err(|e| NodeError(format!("topic name {full:?}: {e:?}")))?;
+        let (package, rest) = type_name
+            .split_once("/msg/")
+            .ok_or_else(|| NodeError(format!("type name {type_name:?} is not pkg/msg/Type")))?;
+        self.node
+            .create_topic(&ros_name, MessageTypeName::new(package, rest), qos)
+            .map_err(|e| NodeError(format!("topic {full}: {e:?}")))
+    }
+
+    pub fn publisher<M: eots_msgs::RosMessage>(
+        &mut self,
+        name: &str,
+        qos: QosProfile,
+    ) -> Result<Publisher<M>, NodeError> {
+        let topic = self.topic(name, M::TYPE_NAME, &qos)?;
+        self.node
+            .create_publisher(&topic, Some(qos))
+            .map_err(|e| NodeError(format!("publisher {name}: {e:?}")))
+    }
+
+    pub fn subscription<M: Serialize + DeserializeOwned + 'static>(
+        &mut self,
+        name: &str,
+        type_name: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<M>, NodeError> {
+        let topic = self.topic(name, type_name, &qos)?;
+        self.node
+            .create_subscription(&topic, Some(qos))
+            .map_err(|e| NodeError(format!("subscription {name}: {e:?}")))
+    }
+
+    /// Log to stderr (rcl's console format) and to `/rosout`.
+    pub fn log(&self, level: LogLevel, msg: &str) {
+        if (level as u8) < (self.min_level as u8) {
+            return;
+        }
+        let tag = match level {
+            LogLevel::Debug => "DEBUG",
+            LogLevel::Info => "INFO",
+            LogLevel::Warn => "WARN",
+            LogLevel::Error => "ERROR",
+            LogLevel::Fatal => "FATAL",
+        };
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default()
+            .as_secs_f64();
+        eprintln!("[{tag}] [{now:.6}] [{}]: {msg}", self.name);
+        ros2_client::rosout!(self.node, level, "{}", msg);
+    }
+
+    pub fn info(&self, msg: &str) {
+        self.log(LogLevel::Info, msg);
+    }
+
+    pub fn warn(&self, msg: &str) {
+        self.log(LogLevel::Warn, msg);
+    }
+
+    pub fn error(&self, msg: &str) {
+        self.log(LogLevel::Error, msg);
+    }
+}
+
+/// rcl's name resolution: absolute names stay, `~/x` is under the node, others under the
+/// namespace.
+pub fn resolve_name(namespace: &str, node: &str, name: &str) -> String {
+    let ns = namespace.trim_end_matches('/');
+    if name.starts_with('/') {
+        name.to_string()
+    } else if let Some(rest) = name.strip_prefix("~/") {
+        format!("{ns}/{node}/{rest}")
+    } else if name == "~" {
+        format!("{ns}/{node}")
+    } else {
+        format!("{ns}/{name}")
+    }
+}
+
+fn print_help(name: &str, specs: &[ParamSpec]) {
+    println!(
+        "{name}: a node of the eots suite. Usage: {name} [--ros-args [-r __node:=NAME] [-r __ns:=/NS] [-r FROM:=TO] [-p NAME:=VALUE] [--params-file FILE]]\n\nParameters:"
+    );
+    for s in specs {
+        println!(
+            "  {:<28} {:<14} {}",
+            s.name,
+            crate::params::show(&s.default),
+            s.doc
+        );
+    }
+    println!(
+        "  {:<28} {:<14} use /clock (rosgraph_msgs/msg/Clock) as time",
+        "use_sim_time", "false"
+    );
+}
+
+/// Run a node's main function: any error is one line on stderr and exit code 2.
+pub fn run_node(name: &str, main: impl FnOnce() -> Result<(), NodeError>) -> ! {
+    match main() {
+        Ok(()) => std::process::exit(0),
+        Err(NodeError(msg)) => {
+            eprintln!("{name}: error: {msg}");
+            std::process::exit(2)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_resolve_like_rcl() {
+        assert_eq!(resolve_name("/", "plant", "gimbal/gyro"), "/gimbal/gyro");
+        assert_eq!(
+            resolve_name("/rig", "plant", "gimbal/gyro"),
+            "/rig/gimbal/gyro"
+        );
+        assert_eq!(resolve_name("/rig", "plant", "/clock"), "/clock");
+        assert_eq!(
+            resolve_name("/rig/", "plant", "~/status"),
+            "/rig/plant/status"
+        );
+    }
+}
