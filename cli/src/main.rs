@@ -8,6 +8,7 @@ mod demo_cmd;
 mod gimbal_cmd;
 mod identify_cmd;
 mod info_cmd;
+mod launch_cmd;
 mod paper_cmd;
 mod plot;
 mod progress;
@@ -51,6 +52,8 @@ enum Command {
     Identify(identify_cmd::IdentifyArgs),
     /// Tune the controllers for the least LOS jitter within margin and torque limits.
     Tune(tune_cmd::TuneArgs),
+    /// Run the ROS 2 node suite of a launch config, supervised, recorded, with the LOS summary.
+    Launch(launch_cmd::LaunchArgs),
 }
 
 fn main() {
@@ -88,6 +91,7 @@ fn main() {
         Command::Simulate(a) => gimbal_cmd::run_simulate(&a),
         Command::Identify(a) => identify_cmd::run(&a),
         Command::Tune(a) => tune_cmd::run(&a),
+        Command::Launch(a) => launch_cmd::run(&a),
     };
     if let Err(e) = result {
         eprintln!("eots: error: {}", one_line(&e));
