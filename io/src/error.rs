@@ -184,8 +184,55 @@ pub enum WriteError {
         #[source]
         source: eots_msgs::builtin_interfaces::TimeRangeError,
     },
-    #[error("{}: topic '{topic}' is not a ROS 2 topic name (it must start with '/')", path.display())]
-    InvalidTopic { path: PathBuf, topic: String },
+    /// The name breaks ROS 2's rules for a fully qualified topic name; `reason` says which.
+    #[error(
+        "{}: topic '{}' is not a valid ROS 2 topic name: {reason}",
+        path.display(),
+        topic.escape_debug()
+    )]
+    InvalidTopic {
+        path: PathBuf,
+        topic: String,
+        reason: &'static str,
+    },
+    #[error("{}: topic '{topic}' was already added to this bag", path.display())]
+    DuplicateTopic { path: PathBuf, topic: String },
+    /// A message type name or type hash a bag cannot carry.
+    #[error(
+        "{}: topic '{topic}' has an invalid message type '{}': {reason}",
+        path.display(),
+        type_name.escape_debug()
+    )]
+    InvalidType {
+        path: PathBuf,
+        topic: String,
+        type_name: String,
+        reason: &'static str,
+    },
+    /// A second topic declares a type already in the bag with a different schema or hash.
+    #[error(
+        "{}: topic '{topic}' declares {type_name} with a different {what} than an earlier topic \
+         of that type; one bag holds one definition per type",
+        path.display()
+    )]
+    ConflictingType {
+        path: PathBuf,
+        topic: String,
+        type_name: String,
+        /// `schema` or `type hash`.
+        what: &'static str,
+    },
+    #[error("{}: topic id does not belong to this writer", path.display())]
+    UnknownTopicId { path: PathBuf },
+    #[error("{}: message for topic '{topic}' cannot be CDR-encoded: {source}", path.display())]
+    Encode {
+        path: PathBuf,
+        topic: String,
+        #[source]
+        source: eots_msgs::CdrError,
+    },
+    #[error("{}: writer already finished", path.display())]
+    Finished { path: PathBuf },
     #[error("{}: frame_id must not contain a NUL character", path.display())]
     InvalidFrameId { path: PathBuf },
     #[error("{}: {what}", path.display())]

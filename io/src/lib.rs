@@ -7,8 +7,9 @@
 //! readers know files and a thin layer above them picks the topic and the time stamps.
 //! Readers decode faithfully: validating the series (NaN, monotonic time) is `eots-core`'s job.
 //!
-//! Writing produces what ROS 2 tools expect: [`ImuMcapWriter`] writes a rosbag2-compatible MCAP,
-//! [`write_rate_csv`] the EuRoC-style CSV our readers read back.
+//! Writing produces what ROS 2 tools expect: [`BagWriter`] writes a rosbag2-compatible MCAP of
+//! any topics and types (with `metadata.yaml` on request), [`ImuMcapWriter`] the one-topic Imu
+//! case on top of it, [`write_rate_csv`] the EuRoC-style CSV our readers read back.
 //!
 //! ```no_run
 //! use std::path::Path;
@@ -34,6 +35,7 @@
 //! # }
 //! ```
 
+mod bag_writer;
 mod csv_writer;
 mod detect;
 mod error;
@@ -43,6 +45,7 @@ mod imu_topic;
 mod mcap_storage;
 mod mcap_writer;
 mod progress;
+mod qos;
 mod rosbag2_metadata;
 mod sqlite_storage;
 mod ulog;
@@ -52,11 +55,15 @@ use std::path::{Path, PathBuf};
 
 use eots_core::series::RateSeries;
 
+pub use bag_writer::{
+    BagSummary, BagWriter, BagWriterOptions, ChunkCompression, TopicId, TopicSummary,
+};
 pub use csv_writer::write_rate_csv;
 pub use detect::detect_format;
 pub use error::{ReadError, ReadErrorKind, WriteError};
 pub use guard::silence_parser_panics;
-pub use mcap_writer::{ImuMcapWriter, OFFERED_QOS_PROFILES};
+pub use mcap_writer::ImuMcapWriter;
+pub use qos::{Durability, History, OFFERED_QOS_PROFILES, OfferedQos, Reliability};
 
 /// The kinds of input [`read_flight_log`] understands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]

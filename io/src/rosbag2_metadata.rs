@@ -1,4 +1,5 @@
-//! rosbag2's `metadata.yaml`: which storage files make up a bag, in order.
+//! rosbag2's `metadata.yaml`: which storage files make up a bag, in order, when reading; the
+//! whole file, as rosbag2 Jazzy writes it (version 9), when writing.
 //!
 //! Only the fields we need are parsed, and leniently: metadata versions 1 to 9 differ in many
 //! fields we ignore (`offered_qos_profiles` is a YAML string before version 9 and a list from
@@ -6,12 +7,15 @@
 //! shaped fields must not make a bag unreadable. The topics are read from the storage files
 //! themselves, which are the truth when the two disagree.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
+use crate::csv_writer::partial_path;
 use crate::detect::{MCAP_MAGIC, SQLITE_MAGIC, io_error};
-use crate::{ReadError, ReadErrorKind, StorageFile, StorageKind};
+use crate::qos::{OfferedQos, QosProfile};
+use crate::{ReadError, ReadErrorKind, StorageFile, StorageKind, WriteError};
 
 #[derive(Debug, Deserialize)]
 struct MetadataFile {
@@ -123,5 +127,173 @@ fn storage_kind(path: &Path, storage_identifier: &str) -> Result<StorageKind, Re
             ReadErrorKind::UnknownFormat
         };
         Err(ReadError::new(path, kind))
+    }
+}
+
+/// One topic of a bag being described, in the order it should be listed.
+pub(crate) struct TopicEntry<'a> {
+    pub name: &'a str,
+    pub type_name: &'a str,
+    pub type_hash: &'a str,
+    pub qos: OfferedQos,
+    pub message_count: u64,
+}
+
+/// What [`write`] describes: one MCAP storage file and its topics.
+pub(crate) struct BagDescription<'a> {
+    pub mcap_path: &'a Path,
+    pub topics: Vec<TopicEntry<'a>>,
+    /// Earliest and latest log time, ns; `None` without messages.
+    pub start_ns: Option<i64>,
+    pub end_ns: Option<i64>,
+}
+
+/// Writes `dir/metadata.yaml` describing `bag` (a file that is already complete and in place),
+/// atomically: beside it as `.partial`, synced, then renamed. Returns the path written.
+pub(crate) fn write(dir: &Path, bag: &BagDescription<'_>) -> Result<PathBuf, WriteError> {
+    let meta_path = dir.join("metadata.yaml");
+    let io = |source| WriteError::Io {
+        path: meta_path.clone(),
+        source,
+    };
+    let file_ref = relative_to(bag.mcap_path, dir).map_err(io)?;
+    let text = serde_yaml_ng::to_string(&yaml::metadata(&file_ref, bag)).map_err(|err| {
+        WriteError::Mcap {
+            path: meta_path.clone(),
+            message: err.to_string(),
+        }
+    })?;
+    let partial = partial_path(&meta_path);
+    let result = (|| {
+        let mut file = std::fs::File::create(&partial)?;
+        std::io::Write::write_all(&mut file, text.as_bytes())?;
+        file.sync_all()?;
+        drop(file);
+        std::fs::rename(&partial, &meta_path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    result.map_err(io)?;
+    Ok(meta_path)
+}
+
+/// `file`'s path as metadata.yaml should list it: relative to the bag directory when inside it.
+fn relative_to(file: &Path, dir: &Path) -> std::io::Result<String> {
+    let file = file.canonicalize()?;
+    let dir = dir.canonicalize()?;
+    Ok(match file.strip_prefix(&dir) {
+        Ok(relative) => relative.to_string_lossy().into_owned(),
+        Err(_) => file.to_string_lossy().into_owned(),
+    })
+}
+
+/// The parts of rosbag2's metadata.yaml (version 9) for a one-file MCAP bag, with the field
+/// names and order of rosbag2's `convert<BagMetadata>::encode`.
+mod yaml {
+    use super::*;
+
+    #[derive(Serialize)]
+    pub struct Metadata {
+        rosbag2_bagfile_information: Information,
+    }
+
+    #[derive(Serialize)]
+    struct Information {
+        version: u32,
+        storage_identifier: &'static str,
+        duration: Duration,
+        starting_time: StartingTime,
+        message_count: u64,
+        topics_with_message_count: Vec<TopicWithCount>,
+        compression_format: &'static str,
+        compression_mode: &'static str,
+        relative_file_paths: Vec<String>,
+        files: Vec<FileInformation>,
+        custom_data: Option<BTreeMap<String, String>>,
+        ros_distro: &'static str,
+    }
+
+    #[derive(Serialize)]
+    struct Duration {
+        nanoseconds: i64,
+    }
+
+    #[derive(Serialize)]
+    struct StartingTime {
+        nanoseconds_since_epoch: i64,
+    }
+
+    #[derive(Serialize)]
+    struct TopicWithCount {
+        topic_metadata: TopicMetadata,
+        message_count: u64,
+    }
+
+    #[derive(Serialize)]
+    struct TopicMetadata {
+        name: String,
+        #[serde(rename = "type")]
+        type_name: String,
+        serialization_format: &'static str,
+        /// A YAML list from version 9 on (a string holding YAML before).
+        offered_qos_profiles: Vec<QosProfile>,
+        type_description_hash: String,
+    }
+
+    #[derive(Serialize)]
+    struct FileInformation {
+        path: String,
+        starting_time: StartingTime,
+        duration: Duration,
+        message_count: u64,
+    }
+
+    pub fn metadata(file: &str, bag: &BagDescription<'_>) -> Metadata {
+        let start_ns = bag.start_ns.unwrap_or(0);
+        let duration_ns = bag.end_ns.unwrap_or(start_ns) - start_ns;
+        let count = bag.topics.iter().map(|t| t.message_count).sum();
+        Metadata {
+            rosbag2_bagfile_information: Information {
+                version: 9,
+                storage_identifier: "mcap",
+                duration: Duration {
+                    nanoseconds: duration_ns,
+                },
+                starting_time: StartingTime {
+                    nanoseconds_since_epoch: start_ns,
+                },
+                message_count: count,
+                topics_with_message_count: bag
+                    .topics
+                    .iter()
+                    .map(|topic| TopicWithCount {
+                        topic_metadata: TopicMetadata {
+                            name: topic.name.to_string(),
+                            type_name: topic.type_name.to_string(),
+                            serialization_format: "cdr",
+                            offered_qos_profiles: vec![topic.qos.profile()],
+                            type_description_hash: topic.type_hash.to_string(),
+                        },
+                        message_count: topic.message_count,
+                    })
+                    .collect(),
+                compression_format: "",
+                compression_mode: "",
+                relative_file_paths: vec![file.to_string()],
+                files: vec![FileInformation {
+                    path: file.to_string(),
+                    starting_time: StartingTime {
+                        nanoseconds_since_epoch: start_ns,
+                    },
+                    duration: Duration {
+                        nanoseconds: duration_ns,
+                    },
+                    message_count: count,
+                }],
+                custom_data: None,
+                ros_distro: "",
+            },
+        }
     }
 }

@@ -4,10 +4,10 @@
 mod common;
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-use common::{assert_bit_identical, info, read, read_default, scratch, test_series};
+use common::{assert_bit_identical, info, python, read, read_default, scratch, test_series};
 use eots_core::series::RateSeries;
 use eots_io::{
     ImuMcapWriter, OFFERED_QOS_PROFILES, ReadOptions, StampSource, WriteError, write_rate_csv,
@@ -231,20 +231,6 @@ fn rate_csv_round_trips_bit_for_bit() {
     let err = write_rate_csv(&dir.join("ragged.csv"), &ragged).unwrap_err();
     assert!(err.to_string().contains("ragged.csv"), "{err}");
     assert!(!dir.join("ragged.csv").exists());
-}
-
-/// An interpreter with `mcap`, `mcap-ros2-support` and `rosbags`: `EOTS_PYTHON`, else the
-/// venv `tests/run` builds under `target/`, else the one development machines keep in /tmp.
-fn python() -> Option<PathBuf> {
-    if let Some(explicit) = std::env::var_os("EOTS_PYTHON") {
-        return Some(PathBuf::from(explicit));
-    }
-    [
-        eots_testkit::workspace_root().join("target/test-venv/bin/python"),
-        PathBuf::from("/tmp/venv/bin/python"),
-    ]
-    .into_iter()
-    .find(|p| p.is_file())
 }
 
 const PYTHON_CHECK: &str = r#"

@@ -253,3 +253,17 @@ pub fn metadata_yaml(version: u32, storage: &str, files: &[&str], qos_as_list: b
 pub fn scratch(name: &str) -> PathBuf {
     eots_testkit::scratch_dir(&format!("eots-io/{name}"))
 }
+
+/// An interpreter with `mcap`, `mcap-ros2-support` and `rosbags`: `EOTS_PYTHON`, else the
+/// venv `tests/run` builds under `target/`, else the one development machines keep in /tmp.
+pub fn python() -> Option<PathBuf> {
+    if let Some(explicit) = std::env::var_os("EOTS_PYTHON") {
+        return Some(PathBuf::from(explicit));
+    }
+    [
+        eots_testkit::workspace_root().join("target/test-venv/bin/python"),
+        PathBuf::from("/tmp/venv/bin/python"),
+    ]
+    .into_iter()
+    .find(|p| p.is_file())
+}
