@@ -168,23 +168,11 @@ impl AnalysisArgs {
 }
 
 /// The name under which the embedded paper profile is shown.
-pub const EMBEDDED_PAPER: &str = "embedded:paper";
+pub const EMBEDDED_PAPER: &str = eots_io::EMBEDDED_PAPER_PROFILE;
 
 /// Read a profile file, or the embedded paper profile when `path` is `None` or "paper".
 pub fn load_profile(path: Option<&Path>) -> Result<(DisturbanceProfile, String)> {
-    match path {
-        None => Ok((eots_core::paper::paper_profile(), EMBEDDED_PAPER.into())),
-        Some(p) if p == Path::new("paper") => {
-            Ok((eots_core::paper::paper_profile(), EMBEDDED_PAPER.into()))
-        }
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("{}: cannot read profile", p.display()))?;
-            let profile =
-                DisturbanceProfile::from_yaml(&text).with_context(|| format!("{}", p.display()))?;
-            Ok((profile, p.display().to_string()))
-        }
-    }
+    eots_io::load_profile(path).map_err(anyhow::Error::msg)
 }
 
 /// Output file kinds chosen by extension.

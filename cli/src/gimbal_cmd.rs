@@ -8,57 +8,19 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use eots_core::controller::ControllerShape;
-use eots_core::gimbal_config::{GimbalAxis, GimbalConfig, shape_from_key};
+use eots_core::gimbal_config::{GimbalAxis, shape_from_key};
 use eots_core::lti::{logspace_hz, low_frequency_type};
-use eots_core::profile::DisturbanceProfile;
 use eots_core::stabilization;
 use serde_json::json;
 
-use crate::args::{EMBEDDED_PAPER, ensure_parent, load_profile};
+use crate::args::ensure_parent;
 use crate::plot::{self, BodeCurve};
 
-/// The paper configuration, embedded so that `--config` can be left out.
-const PAPER_CONFIG: &str = include_str!("../../launch_configs/paper.yaml");
+pub use eots_io::LoadedConfig;
 
-/// A configuration and the disturbance profile it names.
-pub struct LoadedConfig {
-    pub config: GimbalConfig,
-    pub profile: DisturbanceProfile,
-    pub name: String,
-}
-
-/// Read `path` (or the embedded paper config) and its profile, relative to the config's folder;
-/// `embedded:paper`, and the embedded config's own `profiles/paper.yaml`, are the embedded
-/// paper profile.
+/// Read `path` (or the embedded paper config) and its profile, relative to the config's folder.
 pub fn load_config(path: Option<&Path>) -> Result<LoadedConfig> {
-    let (text, name, dir) = match path {
-        None => (
-            PAPER_CONFIG.to_string(),
-            "embedded:launch_configs/paper.yaml".to_string(),
-            None,
-        ),
-        Some(p) => (
-            std::fs::read_to_string(p)
-                .with_context(|| format!("{}: cannot read config", p.display()))?,
-            p.display().to_string(),
-            Some(p.parent().unwrap_or(Path::new(".")).to_path_buf()),
-        ),
-    };
-    let config = GimbalConfig::from_yaml(&text).with_context(|| name.clone())?;
-    let wanted = config.disturbance.profile.as_str();
-    let profile = match (&dir, wanted) {
-        (_, EMBEDDED_PAPER) | (None, _) => eots_core::paper::paper_profile(),
-        (Some(dir), file) => {
-            load_profile(Some(&dir.join(file)))
-                .with_context(|| format!("{name}: disturbance.profile"))?
-                .0
-        }
-    };
-    Ok(LoadedConfig {
-        config,
-        profile,
-        name,
-    })
+    eots_io::load_gimbal_config(path).map_err(anyhow::Error::msg)
 }
 
 #[derive(Clone, Copy, ValueEnum)]

@@ -40,6 +40,7 @@ mod csv_writer;
 mod detect;
 mod error;
 mod euroc_csv;
+mod gimbal_config_file;
 mod guard;
 mod imu_topic;
 mod mcap_storage;
@@ -61,6 +62,9 @@ pub use bag_writer::{
 pub use csv_writer::write_rate_csv;
 pub use detect::detect_format;
 pub use error::{ReadError, ReadErrorKind, WriteError};
+pub use gimbal_config_file::{
+    EMBEDDED_PAPER_PROFILE, LoadedConfig, PAPER_CONFIG, load_gimbal_config, load_profile,
+};
 pub use guard::silence_parser_panics;
 pub use mcap_writer::ImuMcapWriter;
 pub use qos::{Durability, History, OFFERED_QOS_PROFILES, OfferedQos, Reliability};

@@ -1,49 +1,25 @@
-//! The gimbal config a node runs on: the `config_file` parameter, or the embedded paper config.
+//! The gimbal config a node runs on: its `config_file` parameter ("" for the embedded paper
+//! config), read through the loader the CLI uses.
 
 use std::path::Path;
 
-use eots_core::gimbal_config::GimbalConfig;
-use eots_core::profile::DisturbanceProfile;
+pub use eots_io::LoadedConfig;
 
-/// The paper's config (`launch_configs/paper.yaml`), built in so the suite runs with no files.
-pub const PAPER_CONFIG: &str = include_str!("../../launch_configs/paper.yaml");
+use crate::ros_args::RosArgs;
 
-/// A config and the profile it names.
-#[derive(Debug, Clone)]
-pub struct LoadedConfig {
-    pub config: GimbalConfig,
-    pub profile: DisturbanceProfile,
-    /// Where it came from, for messages.
-    pub name: String,
+pub fn load(path: &str) -> Result<LoadedConfig, String> {
+    eots_io::load_gimbal_config((!path.is_empty()).then_some(Path::new(path)))
 }
 
-/// Read `path` ("" for the embedded paper config) and its disturbance profile, relative to the
-/// config's folder (the embedded config uses the embedded paper profile).
-pub fn load(path: &str) -> Result<LoadedConfig, String> {
-    if path.is_empty() {
-        let config = GimbalConfig::from_yaml(PAPER_CONFIG).map_err(|e| e.to_string())?;
-        return Ok(LoadedConfig {
-            config,
-            profile: eots_core::paper::paper_profile(),
-            name: "embedded:launch_configs/paper.yaml".into(),
-        });
+/// The config named by the `config_file` parameter of the command line, read before the node
+/// starts because the config gives the other parameters their defaults.
+pub fn load_from_args(node_name: &str) -> Result<LoadedConfig, String> {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    // A bad command line is reported by the node's start with the full story; here it only
+    // means "no config_file given".
+    let args: RosArgs = crate::ros_args::parse(&argv, node_name).unwrap_or_default();
+    match args.parameters.get("config_file") {
+        Some(ros2_client::ParameterValue::String(s)) => load(s),
+        _ => load(""),
     }
-    let p = Path::new(path);
-    let text = std::fs::read_to_string(p).map_err(|e| format!("{path}: {e}"))?;
-    let config = GimbalConfig::from_yaml(&text).map_err(|e| format!("{path}: {e}"))?;
-    let wanted = config.disturbance.profile.as_str();
-    let profile = if wanted == "paper" || wanted == "embedded:paper" {
-        eots_core::paper::paper_profile()
-    } else {
-        let file = p.parent().unwrap_or(Path::new(".")).join(wanted);
-        let text = std::fs::read_to_string(&file)
-            .map_err(|e| format!("{path}: disturbance.profile {}: {e}", file.display()))?;
-        DisturbanceProfile::from_yaml(&text)
-            .map_err(|e| format!("{path}: disturbance.profile {}: {e}", file.display()))?
-    };
-    Ok(LoadedConfig {
-        config,
-        profile,
-        name: path.to_string(),
-    })
 }

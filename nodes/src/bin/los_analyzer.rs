@@ -17,7 +17,7 @@ use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::sim_time::header;
 use eots_nodes::wait::Waiter;
-use eots_nodes::{config, ros_args, topics};
+use eots_nodes::{config, topics};
 use ros2_client::{ParameterValue, Publisher};
 use serde::Serialize;
 
@@ -126,13 +126,7 @@ fn main() {
 }
 
 fn run() -> Result<(), NodeError> {
-    let argv: Vec<String> = std::env::args().skip(1).collect();
-    let pre = ros_args::parse(&argv, NAME).unwrap_or_default();
-    let config_file = match pre.parameters.get("config_file") {
-        Some(ParameterValue::String(s)) => s.clone(),
-        _ => String::new(),
-    };
-    let loaded = config::load(&config_file).map_err(NodeError)?;
+    let loaded = config::load_from_args(NAME).map_err(NodeError)?;
     let cfg = &loaded.config;
     let mut node = RosNode::start(NAME, &specs(cfg), Arc::new(validate))?;
     let rate_hz = cfg.loop_rate_hz;

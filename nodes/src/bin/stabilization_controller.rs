@@ -13,7 +13,7 @@ use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::wait::Waiter;
-use eots_nodes::{config, ros_args, topics};
+use eots_nodes::{config, topics};
 use ros2_client::ParameterValue;
 
 const NAME: &str = "stabilization_controller";
@@ -135,13 +135,7 @@ fn main() {
 }
 
 fn run() -> Result<(), NodeError> {
-    let argv: Vec<String> = std::env::args().skip(1).collect();
-    let pre = ros_args::parse(&argv, NAME).unwrap_or_default();
-    let config_file = match pre.parameters.get("config_file") {
-        Some(ParameterValue::String(s)) => s.clone(),
-        _ => String::new(),
-    };
-    let loaded = config::load(&config_file).map_err(NodeError)?;
+    let loaded = config::load_from_args(NAME).map_err(NodeError)?;
     let shared = Arc::new(Mutex::new(loaded.config.clone()));
     let for_validator = Arc::clone(&shared);
     let validator: params::Validator = Arc::new(move |name, value| {
