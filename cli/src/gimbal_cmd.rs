@@ -188,7 +188,8 @@ pub struct SimulateArgs {
     pub log: Option<PathBuf>,
     #[command(flatten)]
     pub input: crate::args::InputArgs,
-    /// Write the run at the loop rate as CSV (t_s, then per axis LOS, rate, torque, friction, base rate).
+    /// Write the run at the loop rate: .mcap (the node suite's gyro, joint_states, effort and
+    /// los_error topics) or .csv (t_s, then per axis LOS, rate, torque, friction, base rate).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Write a PNG of the LOS angle against time per axis (the paper's Figure 9).
@@ -221,12 +222,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
     if let Some(out) = args
         .out
         .as_ref()
-        .filter(|o| o.extension().and_then(|e| e.to_str()) != Some("csv"))
+        .filter(|o| !matches!(o.extension().and_then(|e| e.to_str()), Some("csv" | "mcap")))
     {
-        bail!(
-            "{}: simulation output is written as .csv (MCAP recording of runs comes with the ROS 2 nodes)",
-            out.display()
-        );
+        bail!("{}: --out must end in .mcap or .csv", out.display());
     }
     let (runs, disturbance) = match &args.log {
         None => (
@@ -260,7 +258,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
             )
         }
     };
-    if let Some(out) = &args.out {
+    if let Some(out) = args
+        .out
+        .as_ref()
+        .filter(|o| o.extension().is_some_and(|e| e == "mcap"))
+    {
+        crate::run_bag::write(&ensure_parent(out)?, &runs, cfg.loop_rate_hz)?;
+    } else if let Some(out) = &args.out {
         let mut text = String::from("t_s");
         for r in &runs {
             let a = r.axis.name();

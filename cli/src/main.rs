@@ -12,6 +12,7 @@ mod launch_cmd;
 mod paper_cmd;
 mod plot;
 mod progress;
+mod run_bag;
 mod standardize_cmd;
 mod synth_cmd;
 mod table;

@@ -105,6 +105,35 @@ fn simulation_is_bit_reproducible_and_seeded() {
     };
     assert_eq!(run("4", "a.csv"), run("4", "b.csv"));
     assert_ne!(run("4", "a.csv"), run("5", "c.csv"));
+    // The MCAP holds the same run on the node suite's topics, and is just as reproducible.
+    assert_eq!(run("4", "a.mcap"), run("4", "b.mcap"));
+    let info = json(&[
+        "info".as_ref(),
+        dir.join("a.mcap").as_os_str(),
+        "--json".as_ref(),
+    ]);
+    let topics: Vec<(String, String, u64)> = info["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            (
+                t["name"].as_str().unwrap().to_string(),
+                t["type_name"].as_str().unwrap().to_string(),
+                t["message_count"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    let expect = |name: &str, ty: &str| (name.to_string(), ty.to_string(), 7000);
+    assert_eq!(
+        topics,
+        [
+            expect("/gimbal/effort_command", "std_msgs/msg/Float64MultiArray"),
+            expect("/gimbal/gyro", "sensor_msgs/msg/Imu"),
+            expect("/gimbal/joint_states", "sensor_msgs/msg/JointState"),
+            expect("/gimbal/los_error", "eots_msgs/msg/LosError"),
+        ]
+    );
 }
 
 #[test]
