@@ -59,6 +59,11 @@ fn specs() -> Vec<ParamSpec> {
             "gimbal_payload",
             "frame of the payload gyro",
         ),
+        params::string(
+            "stats_path",
+            "",
+            "write the loop timing figures as JSON here (real time: latency, missed cycles; lockstep: steps/s)",
+        ),
     ]
 }
 
@@ -416,9 +421,78 @@ fn run_lockstep(
         k as f64 / wall,
         k as f64 / cfg.loop_rate_hz / wall
     ));
+    let path = node.param_string("stats_path");
+    if !path.is_empty() {
+        let stats = serde_json::json!({
+            "steps": k, "wall_s": wall, "steps_per_s": k as f64 / wall,
+            "realtime_factor": k as f64 / cfg.loop_rate_hz / wall, "commands_refused": refused,
+        });
+        std::fs::write(&path, format!("{stats:#}\n"))
+            .map_err(|e| NodeError(format!("{path}: {e}")))?;
+    }
     // Let reliable readers take the last samples before the writers go away.
     std::thread::sleep(Duration::from_millis(300));
     Ok(())
+}
+
+/// Real-time loop figures: how late the controller's answer to each gyro sample arrived.
+#[derive(Debug, Default, serde::Serialize)]
+struct RealtimeStats {
+    periods: u64,
+    missed_cycles: u64,
+    commands_refused: u64,
+    /// Gyro publish → effort command received, µs.
+    latency_samples: usize,
+    latency_p50_us: f64,
+    latency_p99_us: f64,
+    latency_max_us: f64,
+    /// Periods that started without the answer to the previous gyro sample.
+    late_commands: u64,
+}
+
+/// Take every effort command that has arrived: the newest valid one becomes the command, and
+/// each arrival is matched in order with the gyro sample it answers.
+struct EffortInbox {
+    command: [f64; 2],
+    last_at: Option<Instant>,
+    refused: u64,
+    sent: VecDeque<Instant>,
+    latencies_us: Vec<f64>,
+}
+
+impl EffortInbox {
+    fn drain(
+        &mut self,
+        sub: &ros2_client::Subscription<Float64MultiArray>,
+        limits: [f64; 2],
+        node: &RosNode,
+    ) {
+        while let Ok(Some((cmd, _))) = sub.take() {
+            let now = Instant::now();
+            if let Some(sent) = self.sent.pop_front() {
+                self.latencies_us.push((now - sent).as_secs_f64() * 1e6);
+            }
+            match check_command(&cmd, limits) {
+                Ok(c) => {
+                    self.command = c;
+                    self.last_at = Some(now);
+                }
+                Err(e) => {
+                    self.refused += 1;
+                    if self.refused.is_power_of_two() {
+                        node.warn(&format!("{e} ({} refused)", self.refused));
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -453,11 +527,15 @@ fn run_realtime(
     let mut base_prev = [0.0f64; 2];
     let mut base_latest = [0.0f64; 2];
     let mut base_angle = [0.0f64; 2];
-    let mut command = [0.0f64; 2];
-    let mut last_command_at: Option<Instant> = None;
+    let mut inbox = EffortInbox {
+        command: [0.0; 2],
+        last_at: None,
+        refused: 0,
+        sent: VecDeque::new(),
+        latencies_us: Vec::new(),
+    };
+    let mut stats = RealtimeStats::default();
     let mut watchdog_tripped = false;
-    let mut refused = 0u64;
-    let mut missed = 0u64;
     let mut next = Instant::now();
     let mut k = 0u64;
     while node.running() && (periods == 0 || k < periods) {
@@ -469,23 +547,15 @@ fn run_realtime(
                 base_latest = v;
             }
         }
-        while let Ok(Some((cmd, _))) = effort_sub.take() {
-            match check_command(&cmd, limits) {
-                Ok(c) => {
-                    command = c;
-                    last_command_at = Some(Instant::now());
-                }
-                Err(e) => {
-                    refused += 1;
-                    if refused.is_power_of_two() {
-                        node.warn(&format!("{e} ({refused} refused)"));
-                    }
-                }
-            }
+        inbox.drain(effort_sub, limits, node);
+        if !inbox.sent.is_empty() && k > 0 {
+            stats.late_commands += 1;
         }
+        // An answer that never came must not shift the matching of later ones.
+        inbox.sent.clear();
         let watchdog = Duration::from_secs_f64(node.param_f64("watchdog_timeout_s"));
-        let silent = last_command_at.is_none_or(|t| t.elapsed() > watchdog);
-        if silent && last_command_at.is_some() && !watchdog_tripped {
+        let silent = inbox.last_at.is_none_or(|t| t.elapsed() > watchdog);
+        if silent && inbox.last_at.is_some() && !watchdog_tripped {
             watchdog_tripped = true;
             node.warn(&format!(
                 "watchdog: no effort command for {:.0} ms, torque set to zero",
@@ -495,10 +565,11 @@ fn run_realtime(
             watchdog_tripped = false;
             node.info("effort commands back: watchdog released");
         }
-        let applied = if silent { [0.0; 2] } else { command };
+        let applied = if silent { [0.0; 2] } else { inbox.command };
         let t_ns = wall_ns();
         let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
         out.publish(t_ns, gyro, &sims, base_angle, base_prev);
+        inbox.sent.push_back(Instant::now());
         for i in 0..2 {
             // The base rate ramps from the last period's value to the newest sample.
             let span: Vec<f64> = (0..=sub)
@@ -510,23 +581,40 @@ fn run_realtime(
         base_prev = base_latest;
         k += 1;
         next += period;
-        let now = Instant::now();
-        if now > next + period {
-            missed += 1;
-            next = now;
-        } else {
-            while Instant::now() < next {
-                let left = next.saturating_duration_since(Instant::now());
-                if left > Duration::from_micros(300) {
-                    waiter.wait(left - Duration::from_micros(200));
-                } else {
-                    std::hint::spin_loop();
-                }
+        if Instant::now() > next + period {
+            stats.missed_cycles += 1;
+            next = Instant::now();
+        }
+        // Sleep to the next period, waking for each command to stamp its arrival.
+        loop {
+            let left = next.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                break;
             }
+            if left > Duration::from_micros(150) {
+                waiter.wait(left - Duration::from_micros(100));
+            } else {
+                std::hint::spin_loop();
+            }
+            inbox.drain(effort_sub, limits, node);
         }
     }
+    let mut lat = std::mem::take(&mut inbox.latencies_us);
+    lat.sort_by(f64::total_cmp);
+    stats.periods = k;
+    stats.commands_refused = inbox.refused;
+    stats.latency_samples = lat.len();
+    stats.latency_p50_us = quantile(&lat, 0.5);
+    stats.latency_p99_us = quantile(&lat, 0.99);
+    stats.latency_max_us = lat.last().copied().unwrap_or(f64::NAN);
     node.info(&format!(
-        "real-time run: {k} periods, {missed} missed, {refused} commands refused"
+        "real-time run: {k} periods, {} missed, {} late commands; gyro to effort p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} commands refused",
+        stats.missed_cycles, stats.late_commands, stats.latency_p50_us, stats.latency_p99_us, stats.latency_max_us, stats.commands_refused
     ));
+    let path = node.param_string("stats_path");
+    if !path.is_empty() {
+        let text = serde_json::to_string_pretty(&stats).map_err(|e| NodeError(e.to_string()))?;
+        std::fs::write(&path, text + "\n").map_err(|e| NodeError(format!("{path}: {e}")))?;
+    }
     Ok(())
 }

@@ -1,0 +1,100 @@
+"""Node suite benchmark, in one go (run inside a loopback-only network namespace: benches/run
+does that):
+
+1. real-time 1 kHz loop across processes for --realtime-s (default 60) s: gimbal_plant (wall
+   clock) + our stabilization_controller + disturbance_source (synth, 10 kHz): gyro publish →
+   effort received latency p50/p99/max, missed cycles;
+2. lockstep steps per second over --lockstep-s simulated seconds (target ≥ 2000);
+3. both again with the rclpy controller (benches/rclpy_controller.py) in place of ours: the
+   baseline, reported as ratios.
+"""
+import argparse
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+REL = ROOT / "target" / "release"
+
+
+def start(cmd, log, env):
+    return subprocess.Popen([str(c) for c in cmd], stdout=subprocess.DEVNULL,
+                            stderr=open(log, "w"), env=env)
+
+
+def stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_case(tmp, name, lockstep, seconds, controller, env):
+    stats = tmp / f"{name}.json"
+    sim = ["--ros-args", "-p", f"use_sim_time:={'true' if lockstep else 'false'}"]
+    if controller == "rclpy":
+        ctl = [sys.executable, ROOT / "benches" / "rclpy_controller.py"]
+    else:
+        ctl = [REL / "stabilization_controller", *sim]
+    procs = [start(ctl, tmp / f"{name}.controller.log", env),
+             start([REL / "disturbance_source", *sim], tmp / f"{name}.source.log", env)]
+    try:
+        time.sleep(2.0)  # let discovery settle: the measurement starts with the plant
+        plant = subprocess.run(
+            [REL / "gimbal_plant", "--ros-args", "-p", f"lockstep:={'true' if lockstep else 'false'}",
+             "-p", f"duration_s:={seconds}", "-p", f"stats_path:={stats}"],
+            stdout=subprocess.DEVNULL, stderr=open(tmp / f"{name}.plant.log", "w"), env=env,
+            timeout=seconds * 20 + 60)
+        if plant.returncode != 0:
+            raise SystemExit(f"{name}: gimbal_plant exited {plant.returncode}: "
+                             + (tmp / f"{name}.plant.log").read_text()[-2000:])
+    finally:
+        stop(procs)
+    return json.loads(stats.read_text())
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--realtime-s", type=float, default=60.0)
+    ap.add_argument("--lockstep-s", type=float, default=20.0)
+    ap.add_argument("--json", action="store_true")
+    a, _ = ap.parse_known_args()  # benches/run passes the Welch benchmark's options too
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="42")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = pathlib.Path(d)
+        res = {}
+        for ctl in ["eots", "rclpy"]:
+            res[f"realtime_{ctl}"] = run_case(tmp, f"rt_{ctl}", False, a.realtime_s, ctl, env)
+            res[f"lockstep_{ctl}"] = run_case(tmp, f"ls_{ctl}", True, a.lockstep_s, ctl, env)
+    res["lockstep_speedup_vs_rclpy"] = (res["lockstep_eots"]["steps_per_s"]
+                                        / res["lockstep_rclpy"]["steps_per_s"])
+    res["latency_p50_ratio_rclpy_over_eots"] = (res["realtime_rclpy"]["latency_p50_us"]
+                                                / res["realtime_eots"]["latency_p50_us"])
+    res["cpus"] = os.cpu_count()
+    if a.json:
+        print(json.dumps(res))
+        return
+    print(f"Real-time 1 kHz loop across processes, {a.realtime_s:.0f} s "
+          f"(plant, controller, 10 kHz disturbance source; {os.cpu_count()} CPUs):")
+    print(f"  {'controller':<10} {'p50_us':>8} {'p99_us':>8} {'max_us':>9} {'missed':>7} {'late':>6}")
+    for ctl in ["eots", "rclpy"]:
+        r = res[f"realtime_{ctl}"]
+        print(f"  {ctl:<10} {r['latency_p50_us']:>8.0f} {r['latency_p99_us']:>8.0f} "
+              f"{r['latency_max_us']:>9.0f} {r['missed_cycles']:>7} {r['late_commands']:>6}")
+    print(f"Lockstep, {a.lockstep_s:.0f} simulated s: eots {res['lockstep_eots']['steps_per_s']:.0f} "
+          f"steps/s, rclpy controller {res['lockstep_rclpy']['steps_per_s']:.0f} steps/s "
+          f"({res['lockstep_speedup_vs_rclpy']:.1f}x); target >= 2000")
+
+
+if __name__ == "__main__":
+    main()
