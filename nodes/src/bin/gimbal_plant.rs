@@ -618,3 +618,44 @@ fn run_realtime(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_outside_the_limits_or_shape_are_refused() {
+        let limits = [0.5, 0.5];
+        let cmd = |d: Vec<f64>| check_command(&Float64MultiArray::from_data(d), limits);
+        assert_eq!(cmd(vec![0.1, -0.5]), Ok([0.1, -0.5]));
+        assert!(cmd(vec![0.6, 0.0]).is_err());
+        assert!(cmd(vec![f64::NAN, 0.0]).is_err());
+        assert!(cmd(vec![0.1]).unwrap_err().contains("[pan, tilt]"));
+    }
+
+    #[test]
+    fn the_base_buffer_takes_samples_on_the_plant_grid_in_order() {
+        let mut b = BaseBuffer {
+            first: 0,
+            values: VecDeque::new(),
+            rate_hz: 10_000.0,
+            body_index: [2, 1],
+        };
+        let imu =
+            |n: i64, z: f64| Imu::angular_rate_only(header(n * 100_000, "base_link"), [0.0, -z, z]);
+        for n in 0..4 {
+            b.push(&imu(n, n as f64)).unwrap();
+        }
+        assert_eq!(b.span(0, 1, 3), Some(vec![1.0, 2.0, 3.0]));
+        assert_eq!(b.span(1, 1, 3), Some(vec![-1.0, -2.0, -3.0]));
+        assert_eq!(b.span(0, 2, 4), None);
+        assert!(b.push(&imu(5, 0.0)).unwrap_err().contains("gap"));
+        let mut off_grid = imu(4, 0.0);
+        off_grid.header.stamp = Time::from_nanos(450_000).unwrap();
+        assert!(b.push(&off_grid).unwrap_err().contains("grid"));
+        assert!(b.push(&imu(4, f64::NAN)).unwrap_err().contains("NaN"));
+        b.drop_before(2);
+        assert_eq!(b.first, 2);
+        assert_eq!(b.span(0, 2, 3), Some(vec![2.0, 3.0]));
+    }
+}

@@ -114,8 +114,8 @@ struct GyroIntegrator {
 impl GyroIntegrator {
     fn step(&mut self, rate: [f64; 2], dt: f64) -> [f64; 2] {
         let leak = (-std::f64::consts::TAU * self.corner_hz * dt).exp();
-        for i in 0..2 {
-            self.angle[i] = leak * self.angle[i] + rate[i] * dt;
+        for (angle, r) in self.angle.iter_mut().zip(rate) {
+            *angle = leak * *angle + r * dt;
         }
         self.angle
     }

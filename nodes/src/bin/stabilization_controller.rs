@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use eots_core::gimbal_config::{GimbalAxis, GimbalConfig, shape_from_key};
 use eots_core::rate_loop::DiscreteRateController;
+use eots_core::simulate::loop_is_stable;
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::params::{self, ParamSpec};
@@ -119,12 +120,10 @@ fn apply(
         _ => return Err(format!("unknown parameter {name}")),
     }
     cfg.validate().map_err(|e| e.to_string())?;
-    let margins = cfg.loop_model(axis).margins(&cfg.axis(axis).controller);
-    if !(margins.gain_margin_db > 0.0) {
+    if !loop_is_stable(&cfg.axis_loop(axis), &cfg.timing()) {
         return Err(format!(
-            "{name}: the {} loop would be unstable (gain margin {:.1} dB)",
-            axis.name(),
-            margins.gain_margin_db
+            "{name}: the {} loop would be unstable (its impulse response does not die out)",
+            axis.name()
         ));
     }
     Ok(cfg)
@@ -287,4 +286,56 @@ fn run() -> Result<(), NodeError> {
         "stopped after {updates} updates, {rejected} refused inputs"
     ));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> GimbalConfig {
+        config::load("").unwrap().config
+    }
+
+    #[test]
+    fn gains_are_checked_like_the_config_and_for_stability() {
+        let cfg = paper();
+        let ok = apply(&cfg, "pan.kp_nm_s_per_rad", &ParameterValue::Double(0.2)).unwrap();
+        assert_eq!(ok.pan.controller.kp_nm_s_per_rad, 0.2);
+        assert_eq!(ok.tilt, cfg.tilt);
+        let refused = |name: &str, v: ParameterValue, needle: &str| {
+            let e = apply(&cfg, name, &v).unwrap_err();
+            assert!(e.contains(needle), "{name}: {e}");
+        };
+        refused(
+            "pan.kp_nm_s_per_rad",
+            ParameterValue::Double(-1.0),
+            "kp_nm_s_per_rad",
+        );
+        refused(
+            "pan.kp_nm_s_per_rad",
+            ParameterValue::Double(1000.0),
+            "unstable",
+        );
+        refused(
+            "tilt.shape",
+            ParameterValue::String("bogus".into()),
+            "unknown shape",
+        );
+        refused(
+            "tilt.lead_pole_hz",
+            ParameterValue::Double(5.0),
+            "lead_pole_hz",
+        );
+        refused(
+            "pan.kp_nm_s_per_rad",
+            ParameterValue::Double(f64::NAN),
+            "kp_nm_s_per_rad",
+        );
+        refused(
+            "roll.kp_nm_s_per_rad",
+            ParameterValue::Double(0.1),
+            "unknown parameter",
+        );
+        assert!(apply(&cfg, "stale_timeout_s", &ParameterValue::Double(0.0)).is_err());
+    }
 }
