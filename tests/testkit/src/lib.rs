@@ -52,3 +52,16 @@ pub fn scratch_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create scratch dir under target/");
     dir
 }
+
+/// Whether a test may open DDS: only inside the private loopback-only network namespace that
+/// `tests/run` sets up (it exports `EOTS_IN_NETNS=1`), so no test traffic can reach a real
+/// network. Elsewhere the test is skipped loudly.
+pub fn dds_allowed(test_name: &str) -> bool {
+    if std::env::var("EOTS_IN_NETNS").as_deref() == Ok("1") {
+        return true;
+    }
+    eprintln!(
+        "!!!! SKIPPED {test_name}: it opens DDS, which runs only inside tests/run's private network namespace !!!!"
+    );
+    false
+}

@@ -1,0 +1,194 @@
+//! `eots launch`: the node suite as processes over DDS (inside tests/run's network namespace).
+
+mod common;
+
+use common::{assert_refused, eots, json};
+use eots_testkit::{dds_allowed, scratch_dir};
+
+fn node_bins_built() {
+    let dir = std::path::Path::new(env!("CARGO_BIN_EXE_eots"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    for n in [
+        "disturbance_source",
+        "gimbal_plant",
+        "stabilization_controller",
+        "los_analyzer",
+        "recorder",
+    ] {
+        assert!(
+            dir.join(n).is_file(),
+            "{n} not built in {}: build the workspace (tests/run does)",
+            dir.display()
+        );
+    }
+}
+
+#[test]
+fn lockstep_launch_equals_the_in_process_simulation_and_records_the_run() {
+    if !dds_allowed("lockstep_launch_equals_the_in_process_simulation_and_records_the_run") {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_lockstep");
+    let run = json(&[
+        "launch".as_ref(),
+        "--duration".as_ref(),
+        "7".as_ref(),
+        "--out-dir".as_ref(),
+        dir.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(run["outcome"], "completed", "{run}");
+    for n in run["nodes"].as_array().unwrap() {
+        assert_eq!(n["exit_code"], 0, "{n}");
+    }
+    assert!(run["incidents"].as_array().unwrap().is_empty(), "{run}");
+    let sim = json(&["simulate", "--duration", "7", "--json"]);
+    for axis in ["pan", "tilt"] {
+        for key in [
+            "los_rms_urad",
+            "los_peak_urad",
+            "los_rms_wideband_urad",
+            "los_mean_urad",
+        ] {
+            let a = run["summary"]["axes"][axis][key].as_f64().unwrap();
+            let b = sim["axes"][axis][key].as_f64().unwrap();
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs(),
+                "{axis} {key}: DDS {a} vs in-process {b}"
+            );
+        }
+        assert_eq!(run["summary"]["axes"][axis]["samples"], 7000);
+    }
+    // The bag holds every period of the loop.
+    let bag = run["bag"].as_str().unwrap();
+    let info = json(&["info", bag, "--json"]);
+    let count = |topic: &str| {
+        info["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["name"] == topic)
+            .map(|t| t["message_count"].as_u64().unwrap())
+    };
+    for topic in [
+        "/gimbal/gyro",
+        "/gimbal/effort_command",
+        "/gimbal/los_error",
+        "/gimbal/joint_states",
+    ] {
+        assert_eq!(count(topic), Some(7000), "{topic}");
+    }
+    assert!(count("/disturbance/imu").unwrap() >= 70_001);
+    assert!(
+        std::path::Path::new(bag)
+            .with_file_name("metadata.yaml")
+            .is_file()
+    );
+}
+
+#[test]
+fn a_node_that_fails_to_start_fails_the_run_with_the_reason_in_its_log() {
+    if !dds_allowed("a_node_that_fails_to_start_fails_the_run_with_the_reason_in_its_log") {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_failure");
+    let cfg = dir.join("bad_gain.yaml");
+    let paper = std::fs::read_to_string(
+        eots_testkit::workspace_root().join("launch_configs/paper_launch.yaml"),
+    )
+    .unwrap();
+    let text = paper
+        .replace("gimbal_config: paper.yaml", &format!("gimbal_config: {}", eots_testkit::workspace_root().join("launch_configs/paper.yaml").display()))
+        .replace("  - executable: stabilization_controller\n    restart: never\n", "  - executable: stabilization_controller\n    restart: on-failure\n    max_restarts: 1\n    parameters:\n      pan.kp_nm_s_per_rad: -1.0\n");
+    std::fs::write(&cfg, text).unwrap();
+    let out = eots(&[
+        "launch".as_ref(),
+        cfg.as_os_str(),
+        "--duration".as_ref(),
+        "7".as_ref(),
+        "--no-record".as_ref(),
+        "--out-dir".as_ref(),
+        dir.as_os_str(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let last = stderr.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("eots: error: a node failed: stabilization_controller exited with code 2"),
+        "{last}"
+    );
+    // Restarted once per its policy, then given up; the report says so.
+    assert!(stdout.contains("restarted (1 of 1)"), "{stdout}");
+    let log = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .find(|e| e.file_name().to_string_lossy().starts_with("run-"))
+        .map(|e| e.path().join("logs/stabilization_controller.err.log"))
+        .unwrap();
+    let log = std::fs::read_to_string(log).unwrap();
+    assert!(log.contains("pan.kp_nm_s_per_rad"), "{log}");
+}
+
+#[test]
+fn bad_launch_configs_are_refused_naming_the_problem() {
+    let dir = scratch_dir("launch_bad");
+    let paper = std::fs::read_to_string(
+        eots_testkit::workspace_root().join("launch_configs/paper_launch.yaml"),
+    )
+    .unwrap();
+    for (name, text, needle) in [
+        (
+            "format.yaml",
+            paper.replace("eots-launch/1", "eots-launch/9"),
+            "eots-launch/1",
+        ),
+        (
+            "exe.yaml",
+            paper.replace("executable: los_analyzer", "executable: rm"),
+            "unknown executable",
+        ),
+        (
+            "missing.yaml",
+            paper.replace("  - executable: los_analyzer\n    restart: never\n", ""),
+            "los_analyzer is missing",
+        ),
+        (
+            "duration.yaml",
+            paper.replace("duration_s: 20.0", "duration_s: -1"),
+            "duration_s",
+        ),
+        (
+            "field.yaml",
+            paper.replace("time: lockstep", "time: lockstep\nspeed: 3"),
+            "speed",
+        ),
+        (
+            "gimbal.yaml",
+            paper.replace("gimbal_config: paper.yaml", "gimbal_config: nowhere.yaml"),
+            "nowhere.yaml",
+        ),
+        ("yaml.yaml", "nodes: [".to_string(), "yaml.yaml"),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        assert_refused(
+            &[
+                "launch".as_ref(),
+                p.as_os_str(),
+                "--out-dir".as_ref(),
+                dir.as_os_str(),
+            ],
+            &[needle],
+        );
+    }
+    assert_refused(&["launch", "--duration", "0"], &["--duration"]);
+    assert_refused(
+        &["launch", "/nonexistent/launch.yaml"],
+        &["/nonexistent/launch.yaml"],
+    );
+}
