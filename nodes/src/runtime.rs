@@ -203,6 +203,11 @@ impl RosNode {
 
     /// The current value of a declared parameter.
     pub fn param(&self, name: &str) -> ParameterValue {
+        // Reading a parameter the node never declared is a bug in the node, not a user error.
+        debug_assert!(
+            self.node.has_parameter(name),
+            "parameter {name} is not declared"
+        );
         self.node
             .get_parameter(name)
             .unwrap_or(ParameterValue::NotSet)
@@ -295,6 +300,20 @@ impl RosNode {
         self.node
             .create_subscription(&topic, Some(qos))
             .map_err(|e| NodeError(format!("subscription {name}: {e:?}")))
+    }
+
+    /// Wait up to `timeout` until some reader of topic `name` has been discovered; false when
+    /// none came (or on shutdown). Publishing before that would only fill a history nobody reads.
+    pub fn wait_for_reader(&self, name: &str, timeout: std::time::Duration) -> bool {
+        let full = self.resolve(name);
+        let until = std::time::Instant::now() + timeout;
+        while self.running() && std::time::Instant::now() < until {
+            if self.node.subscription_count(&full) > 0 {
+                return true;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        false
     }
 
     /// Log to stderr (rcl's console format) and to `/rosout`.

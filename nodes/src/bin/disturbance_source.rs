@@ -73,6 +73,11 @@ fn specs() -> Vec<ParamSpec> {
             false,
             "replay: publish /clock from the log's time",
         ),
+        params::double(
+            "wait_for_reader_s",
+            5.0,
+            "replay: wait this long for a reader before starting, s",
+        ),
         params::string(
             "input_topic",
             topics::PX4_ANGULAR_VELOCITY,
@@ -101,6 +106,7 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         ("rate_factor", v) => params::check_range(name, v, 1e-3, 1e3).map(|_| ()),
         ("duration_s" | "start_offset_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
         ("lookahead_s", v) => params::check_range(name, v, 1e-4, 10.0).map(|_| ()),
+        ("wait_for_reader_s", v) => params::check_range(name, v, 0.0, 3600.0).map(|_| ()),
         _ => Ok(()),
     }
 }
@@ -239,7 +245,7 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
 
 /// Give reliable readers time to take the last samples before the writer goes away.
 fn linger(node: &RosNode) {
-    let until = Instant::now() + Duration::from_millis(500);
+    let until = Instant::now() + Duration::from_millis(1000);
     while node.running() && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -278,6 +284,13 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         None
     };
     let looping = node.param_bool("loop");
+    let wait = Duration::from_secs_f64(node.param_f64("wait_for_reader_s").max(0.0));
+    if !node.wait_for_reader(topics::BASE_IMU, wait) && node.running() {
+        node.warn(&format!(
+            "no reader of {} after {wait:?}: replaying anyway",
+            node.resolve(topics::BASE_IMU)
+        ));
+    }
     node.info(&format!(
         "replaying {} ({}) from {}, {} samples, x{factor}{}",
         path,

@@ -1,0 +1,83 @@
+//! Bag replay: every sample of the log comes out, in order, with its values, at the recorded
+//! pace times the rate factor. Opens DDS: runs only inside tests/run's network namespace.
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use eots_io::ImuMcapWriter;
+use eots_msgs::sensor_msgs::Imu;
+use eots_nodes::runtime::dds_context;
+use eots_nodes::topics;
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
+
+#[test]
+fn replay_publishes_every_sample_at_the_recorded_pace() {
+    if !eots_testkit::dds_allowed("replay_publishes_every_sample_at_the_recorded_pace") {
+        return;
+    }
+    let domain = "78";
+    // SAFETY: set before any thread of this test binary reads the environment.
+    unsafe { std::env::set_var("ROS_DOMAIN_ID", domain) };
+    let dir = eots_testkit::scratch_dir("nodes_replay");
+    let bag = dir.join("flight.mcap");
+    let n = 400usize;
+    let value = |i: usize| [i as f64 * 1e-3, -(i as f64) * 2e-3, (i as f64 * 0.1).sin()];
+    let mut w = ImuMcapWriter::new(&bag, "/imu", "imu0").unwrap();
+    for i in 0..n {
+        // 200 Hz from t = 1000 s.
+        w.write(1_000_000_000_000 + i as i64 * 5_000_000, value(i))
+            .unwrap();
+    }
+    w.finish().unwrap();
+
+    let context = dds_context().unwrap();
+    let mut node = context
+        .new_node(
+            NodeName::new("/", "replay_check").unwrap(),
+            NodeOptions::new().enable_rosout(false),
+        )
+        .unwrap();
+    let topic = node
+        .create_topic(
+            &Name::parse(&format!("/{}", topics::BASE_IMU)).unwrap(),
+            MessageTypeName::new("sensor_msgs", "Imu"),
+            &topics::loop_stream_reader(),
+        )
+        .unwrap();
+    let sub = node.create_subscription::<Imu>(&topic, None).unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
+        .args([
+            "--ros-args",
+            "-p",
+            "mode:=replay",
+            "-p",
+            &format!("bag:={}", bag.display()),
+            "-p",
+            "rate_factor:=4.0",
+        ])
+        .env("ROS_DOMAIN_ID", domain)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let mut got: Vec<(Instant, Imu)> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(5);
+    while got.len() < n && Instant::now() < until {
+        match sub.take() {
+            Ok(Some((imu, _))) => got.push((Instant::now(), imu)),
+            _ => std::thread::sleep(Duration::from_millis(2)),
+        }
+    }
+    assert_eq!(got.len(), n, "samples received");
+    for (i, (_, imu)) in got.iter().enumerate() {
+        let w = &imu.angular_velocity;
+        assert_eq!([w.x, w.y, w.z], value(i), "sample {i}");
+    }
+    // Transient local delivered them all; the stamps (wall clock at publishing) show the pace:
+    // 399 intervals of 5 ms / 4.
+    let span_ns = got[n - 1].1.header.stamp.to_nanos() - got[0].1.header.stamp.to_nanos();
+    let expect_ns = (n as i64 - 1) * 5_000_000 / 4;
+    assert!(
+        (span_ns - expect_ns).abs() < expect_ns / 20,
+        "span {span_ns} ns, expected {expect_ns}"
+    );
+}
