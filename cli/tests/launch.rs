@@ -192,3 +192,52 @@ fn bad_launch_configs_are_refused_naming_the_problem() {
         &["/nonexistent/launch.yaml"],
     );
 }
+
+#[test]
+fn ctrl_c_stops_a_real_time_run_cleanly_and_keeps_the_recording() {
+    if !dds_allowed("ctrl_c_stops_a_real_time_run_cleanly_and_keeps_the_recording") {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_ctrl_c");
+    let cfg = eots_testkit::workspace_root().join("launch_configs/realtime_launch.yaml");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_eots"))
+        .args([
+            "launch".as_ref(),
+            cfg.as_os_str(),
+            "--duration".as_ref(),
+            "120".as_ref(),
+            "--out-dir".as_ref(),
+            dir.as_os_str(),
+            "--json".as_ref(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(8));
+    let sent = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(run["outcome"], "interrupted");
+    assert!(run["wall_s"].as_f64().unwrap() < 30.0, "{run}");
+    for n in run["nodes"].as_array().unwrap() {
+        assert_eq!(
+            n["exit_code"], 0,
+            "{n}: every node stopped on SIGINT, none killed"
+        );
+    }
+    // About 7 s of real-time data at 1 kHz: the analyzer's summary covers what came after the
+    // settling time, and the recorder finished its file.
+    let pan = &run["summary"]["axes"]["pan"];
+    assert!(pan["samples"].as_u64().unwrap() > 5_500, "{run}");
+    assert!(pan["los_rms_urad"].as_f64().unwrap() > 0.0);
+    let info = json(&["info", run["bag"].as_str().unwrap(), "--json"]);
+    assert!(info["message_count"].as_u64().unwrap() > 20_000, "{info}");
+}
