@@ -4,6 +4,7 @@
 //! Every failure ends with one line on stderr, `eots: error: …`, and exit code 2.
 
 mod args;
+mod bag_cmd;
 mod demo_cmd;
 mod gimbal_cmd;
 mod identify_cmd;
@@ -55,6 +56,8 @@ enum Command {
     Tune(tune_cmd::TuneArgs),
     /// Run the ROS 2 node suite of a launch config, supervised, recorded, with the LOS summary.
     Launch(launch_cmd::LaunchArgs),
+    /// Bag tools: `recover` an MCAP left unfinished by a crash.
+    Bag(bag_cmd::BagArgs),
 }
 
 fn main() {
@@ -93,6 +96,7 @@ fn main() {
         Command::Identify(a) => identify_cmd::run(&a),
         Command::Tune(a) => tune_cmd::run(&a),
         Command::Launch(a) => launch_cmd::run(&a),
+        Command::Bag(a) => bag_cmd::run(&a),
     };
     if let Err(e) = result {
         eprintln!("eots: error: {}", one_line(&e));

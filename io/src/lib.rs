@@ -47,6 +47,7 @@ mod mcap_storage;
 mod mcap_writer;
 mod progress;
 mod qos;
+mod recover;
 mod rosbag2_metadata;
 mod sqlite_storage;
 mod ulog;
@@ -68,6 +69,7 @@ pub use gimbal_config_file::{
 pub use guard::silence_parser_panics;
 pub use mcap_writer::ImuMcapWriter;
 pub use qos::{Durability, History, OFFERED_QOS_PROFILES, OfferedQos, Reliability};
+pub use recover::{RecoverError, RecoveryReport, recover_mcap};
 
 /// The kinds of input [`read_flight_log`] understands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]

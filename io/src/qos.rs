@@ -101,6 +101,44 @@ impl OfferedQos {
         }
     }
 
+    /// Read back the first profile of an `offered_qos_profiles` text (rosbag2's YAML list):
+    /// reliability, durability, history and depth; what is missing or unknown keeps the
+    /// default. Used when copying channels whose QoS we only have as text.
+    pub fn from_rosbag2_yaml(text: &str) -> OfferedQos {
+        let mut q = OfferedQos::default();
+        let mut depth = None;
+        let mut keep_all = false;
+        for line in text.lines() {
+            let line = line.trim_start_matches(['-', ' ']);
+            if line.starts_with("- ") || line.is_empty() {
+                continue;
+            }
+            match line.split_once(':').map(|(k, v)| (k.trim(), v.trim())) {
+                Some(("reliability", "best_effort")) => q.reliability = Reliability::BestEffort,
+                Some(("reliability", "reliable")) => q.reliability = Reliability::Reliable,
+                Some(("durability", "transient_local")) => {
+                    q.durability = Durability::TransientLocal
+                }
+                Some(("durability", "volatile")) => q.durability = Durability::Volatile,
+                Some(("history", "keep_all")) => keep_all = true,
+                Some(("depth", d)) if depth.is_none() => depth = d.parse().ok(),
+                _ => {}
+            }
+            // Only the first profile of the list.
+            if line.starts_with("avoid_ros_namespace_conventions") {
+                break;
+            }
+        }
+        q.history = if keep_all {
+            History::KeepAll
+        } else {
+            History::KeepLast {
+                depth: depth.unwrap_or(10),
+            }
+        };
+        q
+    }
+
     /// This profile as the `offered_qos_profiles` channel metadata rosbag2 Jazzy writes: a
     /// one-item YAML list, exactly as yaml-cpp dumps it, without trailing newline.
     pub fn to_yaml(&self) -> String {

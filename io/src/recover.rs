@@ -1,0 +1,173 @@
+//! `eots bag recover`: what can be saved of an MCAP that was never finished — a recorder killed
+//! by SIGKILL or a power cut leaves a file (`*.mcap.partial` here) with no summary or footer and
+//! a last chunk cut short. Every record that can be read in full, in file order, is copied into
+//! a new, complete file: the schemas, channels and the messages of every complete chunk. Reading
+//! stops at the first record that is cut short or fails its CRC; what follows is lost and said so.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::Read;
+use std::path::Path;
+
+use mcap::records::Record;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+use crate::bag_writer::{BagWriter, BagWriterOptions, TopicId};
+use crate::qos::OfferedQos;
+use crate::{ReadError, ReadErrorKind, WriteError};
+
+/// What recovery saved and what it could not.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RecoveryReport {
+    pub input_bytes: u64,
+    pub output_bytes: u64,
+    /// Messages copied, per topic.
+    pub messages: BTreeMap<String, u64>,
+    pub message_count: u64,
+    pub start_ns: Option<i64>,
+    pub end_ns: Option<i64>,
+    /// Why reading stopped before the end of a complete file (`None`: the file was complete).
+    pub stopped_because: Option<String>,
+    /// Whether the input had its summary and footer (then nothing was lost).
+    pub input_was_complete: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecoverError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    #[error("{path}: not an MCAP file (no MCAP magic at its start)")]
+    NotMcap { path: String },
+    #[error("{path}: nothing recoverable: {reason}")]
+    Nothing { path: String, reason: String },
+}
+
+/// Copy every readable record of `input` into a complete MCAP at `output`.
+pub fn recover_mcap(input: &Path, output: &Path) -> Result<RecoveryReport, RecoverError> {
+    let name = input.display().to_string();
+    let io = |source: std::io::Error| {
+        ReadError::new(
+            input,
+            if source.kind() == std::io::ErrorKind::NotFound {
+                ReadErrorKind::NotFound
+            } else {
+                ReadErrorKind::Io(source)
+            },
+        )
+    };
+    let mut file = File::open(input).map_err(io)?;
+    let input_bytes = file.metadata().map_err(io)?.len();
+    let mut magic = [0u8; 8];
+    if file.read_exact(&mut magic).is_err() || magic[..] != *mcap::MAGIC {
+        return Err(RecoverError::NotMcap { path: name });
+    }
+    drop(file);
+    let mut file = File::open(input).map_err(io)?;
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_validate_chunk_crcs(true),
+    );
+    let mut out = BagWriter::create(output, BagWriterOptions::default())?;
+    let mut schemas: BTreeMap<u16, (String, String)> = BTreeMap::new(); // id → (name, text)
+    let mut channels: BTreeMap<u16, (TopicId, String)> = BTreeMap::new();
+    let mut messages: BTreeMap<String, u64> = BTreeMap::new();
+    let (mut start_ns, mut end_ns) = (None::<i64>, None::<i64>);
+    let mut stopped_because = None;
+    let mut complete = false;
+    while let Some(event) = reader.next_event() {
+        let event = match event {
+            Ok(e) => e,
+            Err(e) => {
+                stopped_because = Some(e.to_string());
+                break;
+            }
+        };
+        match event {
+            LinearReadEvent::ReadRequest(need) => match file.read(reader.insert(need)) {
+                Ok(n) => reader.notify_read(n),
+                Err(e) => {
+                    stopped_because = Some(e.to_string());
+                    break;
+                }
+            },
+            LinearReadEvent::Record { opcode, data } => {
+                let record = match mcap::parse_record(opcode, data) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        stopped_because = Some(format!("bad record: {e}"));
+                        break;
+                    }
+                };
+                match record {
+                    Record::Schema { header, data } => {
+                        let text = String::from_utf8_lossy(&data).into_owned();
+                        schemas.insert(header.id, (header.name.clone(), text));
+                    }
+                    // A complete file repeats its channels in the summary section.
+                    Record::Channel(ch) if channels.contains_key(&ch.id) => {}
+                    Record::Channel(ch) => {
+                        let Some((type_name, text)) = schemas.get(&ch.schema_id) else {
+                            stopped_because = Some(format!(
+                                "channel {} names unknown schema {}",
+                                ch.topic, ch.schema_id
+                            ));
+                            break;
+                        };
+                        let qos = ch
+                            .metadata
+                            .get("offered_qos_profiles")
+                            .map(|q| OfferedQos::from_rosbag2_yaml(q))
+                            .unwrap_or_default();
+                        let hash = ch
+                            .metadata
+                            .get("topic_type_hash")
+                            .cloned()
+                            .unwrap_or_default();
+                        let id = out.add_topic_raw(&ch.topic, type_name, text, &hash, qos)?;
+                        channels.insert(ch.id, (id, ch.topic.clone()));
+                    }
+                    Record::Message { header, data } => {
+                        let Some((id, topic)) = channels.get(&header.channel_id) else {
+                            stopped_because =
+                                Some(format!("message on unknown channel {}", header.channel_id));
+                            break;
+                        };
+                        let (log, publish) = (header.log_time as i64, header.publish_time as i64);
+                        out.write_raw(*id, log, publish, &data)?;
+                        *messages.entry(topic.clone()).or_default() += 1;
+                        start_ns = Some(start_ns.map_or(log, |s| s.min(log)));
+                        end_ns = Some(end_ns.map_or(log, |e| e.max(log)));
+                    }
+                    Record::Footer(_) => complete = true,
+                    _ => {}
+                }
+            }
+        }
+    }
+    let message_count = messages.values().sum();
+    if message_count == 0 && channels.is_empty() {
+        drop(out); // removes the partial output
+        return Err(RecoverError::Nothing {
+            path: name,
+            reason: stopped_because.unwrap_or_else(|| "no channels or messages".into()),
+        });
+    }
+    let summary = out.finish()?;
+    Ok(RecoveryReport {
+        input_bytes,
+        output_bytes: summary.bytes,
+        messages,
+        message_count,
+        start_ns,
+        end_ns,
+        stopped_because: if complete {
+            None
+        } else {
+            stopped_because.or(Some("the file ends without a footer".into()))
+        },
+        input_was_complete: complete,
+    })
+}
