@@ -84,6 +84,23 @@ pub fn dds_context() -> Result<Context, NodeError> {
     Ok(Context::from_domain_participant(participant)?)
 }
 
+/// Run this process's threads under SCHED_FIFO at `priority` (1-99), as a gimbal loop on
+/// hardware would run: a loaded computer then delays it far less. Needs CAP_SYS_NICE (root).
+pub fn set_realtime_priority(priority: i32) -> Result<(), NodeError> {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: plain syscall on this thread (pid 0) with a valid, initialized parameter.
+    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if rc != 0 {
+        return Err(NodeError(format!(
+            "realtime_priority {priority}: SCHED_FIFO refused ({}); run as root or grant CAP_SYS_NICE",
+            std::io::Error::last_os_error()
+        )));
+    }
+    Ok(())
+}
+
 /// Set by SIGINT/SIGTERM; every node loop checks it.
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>, NodeError> {
     let flag = Arc::new(AtomicBool::new(false));
@@ -130,6 +147,7 @@ impl RosNode {
             .map(|s| (s.name.clone(), s.default.clone()))
             .collect();
         values.insert("use_sim_time".into(), ParameterValue::Boolean(false));
+        values.insert("realtime_priority".into(), ParameterValue::Integer(0));
         for (k, v) in &args.parameters {
             let Some(current) = values.get(k) else {
                 return Err(NodeError(format!(
@@ -138,8 +156,19 @@ impl RosNode {
             };
             let v = crate::params::coerce(current, v)
                 .map_err(|reason| NodeError(format!("parameter {k}: {reason}")))?;
-            validate(k, &v).map_err(|reason| NodeError(format!("parameter {k}: {reason}")))?;
+            if k == "realtime_priority" {
+                crate::params::check_range(k, &v, 0.0, 99.0)
+                    .map_err(|reason| NodeError(format!("parameter {reason}")))?;
+            } else {
+                validate(k, &v).map_err(|reason| NodeError(format!("parameter {k}: {reason}")))?;
+            }
             values.insert(k.clone(), v);
+        }
+        // Before any thread exists, so the DDS threads created next inherit the policy.
+        if let Some(ParameterValue::Integer(p)) = values.get("realtime_priority")
+            && *p > 0
+        {
+            set_realtime_priority(*p as i32)?;
         }
         let context = dds_context()?;
         let (tx, rx) = channel();
@@ -379,6 +408,10 @@ fn print_help(name: &str, specs: &[ParamSpec]) {
     println!(
         "  {:<28} {:<14} use /clock (rosgraph_msgs/msg/Clock) as time",
         "use_sim_time", "false"
+    );
+    println!(
+        "  {:<28} {:<14} run under SCHED_FIFO at this priority (1-99; needs root), 0: normal",
+        "realtime_priority", "0"
     );
 }
 

@@ -46,3 +46,25 @@ def shared_data():
 def run(cmd, **kw):
     """Run a command, return CompletedProcess; text mode."""
     return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, **kw)
+
+
+def pytest_configure(config):
+    # Registers the marker of the node tests (they still run by default: CI runs everything).
+    config.addinivalue_line("markers", "slow: starts real node processes; takes seconds")
+
+
+@pytest.fixture
+def ros_domain_id():
+    """A ROS_DOMAIN_ID of this test alone, so tests cannot see each other's nodes."""
+    from nodes_helpers import next_domain_id
+
+    return next_domain_id()
+
+
+@pytest.fixture
+def isolated_netns():
+    """Fails unless this process is in a private network namespace with only `lo`: every
+    process that opens DDS must be (tests/run and /work/shared/tools/isolated arrange it)."""
+    from nodes_helpers import require_isolated_netns
+
+    require_isolated_netns()
