@@ -105,6 +105,9 @@ struct LaunchConfig {
     duration_s: f64,
     #[serde(default = "default_range")]
     discovery_range: String,
+    /// ROS_DOMAIN_ID of every node (default: the environment's): runs on one machine that must
+    /// not hear each other need different domains.
+    domain_id: Option<u16>,
     #[serde(default = "default_shutdown_timeout")]
     shutdown_timeout_s: f64,
     record: Option<RecordConfig>,
@@ -136,6 +139,9 @@ impl LaunchConfig {
         }
         if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
             bail!("{name}: duration_s must be > 0 s (got {})", cfg.duration_s);
+        }
+        if cfg.domain_id.is_some_and(|d| d > 232) {
+            bail!("{name}: domain_id must be 0..232");
         }
         if !["localhost", "subnet"].contains(&cfg.discovery_range.as_str()) {
             bail!("{name}: discovery_range must be localhost or subnet");
@@ -454,6 +460,9 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
     let mut env: Vec<(String, String)> = Vec::new();
     if cfg.discovery_range == "localhost" {
         env.push(("ROS_AUTOMATIC_DISCOVERY_RANGE".into(), "LOCALHOST".into()));
+    }
+    if let Some(d) = cfg.domain_id {
+        env.push(("ROS_DOMAIN_ID".into(), d.to_string()));
     }
     let interrupted = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

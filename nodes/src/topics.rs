@@ -31,10 +31,17 @@ pub const PX4_ANGULAR_VELOCITY: &str = "/fmu/out/vehicle_angular_velocity";
 /// Streams the loop runs on (disturbance, gyro, effort): reliable so lockstep and the LOS
 /// figures lose nothing, transient-local so a node that matches late still gets the first
 /// samples. A reliable writer also serves best-effort readers such as rclpy's
-/// `qos_profile_sensor_data`.
-pub fn loop_stream() -> QosProfile {
+/// `qos_profile_sensor_data`. `on_sim_time` picks how long a write may wait for a slow reliable
+/// reader: in lockstep nothing may be dropped, so up to a second; on the wall clock a loop must
+/// not stall behind a slow subscriber, so 2 ms, after which that sample is dropped.
+pub fn loop_stream(on_sim_time: bool) -> QosProfile {
+    let max_blocking = if on_sim_time {
+        std::time::Duration::from_secs(1)
+    } else {
+        std::time::Duration::from_millis(2)
+    };
     QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::Wait(std::time::Duration::from_secs(1)))
+        .reliability_reliable(WhenFull::Wait(max_blocking))
         .durability(Durability::TransientLocal)
         .history(History::KeepLast { depth: 2000 })
 }

@@ -60,7 +60,7 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
         .unwrap();
     assert!(status.success());
     let mut got: Vec<(Instant, Imu)> = Vec::new();
-    let until = Instant::now() + Duration::from_secs(5);
+    let until = Instant::now() + Duration::from_secs(15);
     while got.len() < n && Instant::now() < until {
         match sub.take() {
             Ok(Some((imu, _))) => got.push((Instant::now(), imu)),

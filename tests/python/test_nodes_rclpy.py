@@ -48,6 +48,7 @@ OFFERED_QOS = {
 }
 
 
+ALL_NODES = (*NODE_NAMES, "recorder")
 ROBUST_CONFIG = pathlib.Path(__file__).resolve().parent / "data" / "robust_gimbal.yaml"
 
 
@@ -70,12 +71,13 @@ def future_result(executor, future, timeout, nodes, what):
 
 # ---- 1. graph ----
 
-def test_graph_has_the_four_nodes_and_typed_topics(tmp_path, ros_domain_id):
+def test_graph_has_the_five_nodes_and_typed_topics(tmp_path, ros_domain_id):
     with Nodes(tmp_path, ros_domain_id) as nodes:
         start_realtime_loop(nodes)
         nodes.start("los_analyzer")
+        nodes.start("recorder", "-p", f"path:={tmp_path / 'graph.mcap'}")
         with rclpy_session(ros_domain_id) as (node, executor):
-            wait_for_nodes(node, executor, NODE_NAMES, 15.0, nodes)
+            wait_for_nodes(node, executor, ALL_NODES, 15.0, nodes)
             topics = {}
 
             def all_topics():
@@ -89,7 +91,7 @@ def test_graph_has_the_four_nodes_and_typed_topics(tmp_path, ros_domain_id):
                 raise AssertionError(f"topics missing or of the wrong type: {wrong}; "
                                      f"the graph has {topics}")
             namespaces = {n: ns for n, ns in node.get_node_names_and_namespaces()}
-            for n in NODE_NAMES:
+            for n in ALL_NODES:
                 assert namespaces[n] == "/", f"{n} in namespace {namespaces[n]!r}"
             # Offered QoS as discovered (history depth is not part of DDS discovery).
             wrong_qos = []
@@ -104,6 +106,9 @@ def test_graph_has_the_four_nodes_and_typed_topics(tmp_path, ros_domain_id):
         nodes.assert_running("after the graph check")
         codes = nodes.stop_all()
         assert all(rc == 0 for rc in codes.values()), f"exit codes on SIGINT: {codes}"
+        # The recorder finished its file on SIGINT.
+        assert (tmp_path / "graph.mcap").is_file()
+        assert (tmp_path / "metadata.yaml").is_file()
 
 
 # ---- 2. gyro stream, default and sensor-data QoS ----
@@ -179,7 +184,7 @@ def test_relay_of_drone_imu_drives_the_loop(tmp_path, ros_domain_id):
         start_realtime_loop(nodes, ("-p", "mode:=relay", "-p", "input_type:=imu",
                                     "-p", "input_topic:=/drone/imu"))
         with rclpy_session(ros_domain_id) as (node, executor):
-            joints, efforts, relayed = [], [], []
+            joints, efforts, relayed, gyro = [], [], [], []
             deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
             def on_joint(msg):
@@ -193,6 +198,9 @@ def test_relay_of_drone_imu_drives_the_loop(tmp_path, ros_domain_id):
             node.create_subscription(
                 Imu, "/disturbance/imu",
                 lambda m: relayed.append((time.monotonic(), m.angular_velocity.z)), deep)
+            node.create_subscription(
+                Imu, "/gimbal/gyro",
+                lambda m: gyro.append((time.monotonic(), m.angular_velocity.z)), deep)
             pub = node.create_publisher(Imu, "/drone/imu", 10)
 
             def relay_matched():
@@ -261,25 +269,20 @@ def test_relay_of_drone_imu_drives_the_loop(tmp_path, ros_domain_id):
         assert pp_sine > 10 * pp_zero, (
             f"pan joint p-p {pp_sine:.4g} rad (sine) is not clearly above {pp_zero:.4g} rad "
             f"(base at rest) {state}")
-        # The effort: gyro noise through the lead filter makes it ~4 mN·m rms even at rest, so
-        # look at its 2 Hz component (lock-in on the receive time): the torque that holds the
-        # payload against the base's drag appears only once the base moves.
-        amp_zero = lockin(efforts, t0, *zero, freq)
-        amp_sine = lockin(efforts, t0, t_zero, t_zero + t_sine, freq)
+        # And the payload stays put in inertial space: its gyro (pan rate) is a small part of the
+        # base's rate. Without the loop the bearing's friction (up to its 1.44 mN·m breakaway
+        # against the 4 mN·m the base's acceleration asks) would drag it along at a large part
+        # of the base rate.
+        gyro_sine = window(gyro, *sine)
+        assert len(gyro_sine) > 100, f"only {len(gyro_sine)} gyro samples under the sine"
+        rms = lambda x: float(np.sqrt(np.mean(np.square(x))))
+        assert rms(gyro_sine) < 0.1 * rms(relay_sine), (
+            f"payload pan rate {rms(gyro_sine):.3g} rad/s rms under a base yaw rate of "
+            f"{rms(relay_sine):.3g} rad/s rms: the loop does not hold it {state}")
+        # The effort it takes is small against the gyro noise that the lead filter passes
+        # (~4 mN·m rms at rest), so it is only checked to be live and unsaturated.
         assert np.any(eff_sine != 0.0), "pan effort commands all zero under the yaw sine"
-        assert amp_sine > 1e-3, (
-            f"pan effort 2 Hz amplitude {amp_sine:.3g} N·m under the yaw sine: the loop does "
-            f"not respond (at rest {amp_zero:.3g} N·m) {state}")
-        assert amp_sine > 3 * amp_zero, (
-            f"pan effort 2 Hz amplitude {amp_sine:.3g} N·m (sine) is not clearly above "
-            f"{amp_zero:.3g} N·m (base at rest) {state}")
-
-
-def lockin(rows, t0, a, b, freq):
-    """Amplitude of the `freq` component of rows [(t, value, ...)] with t0 + a <= t < t0 + b."""
-    t = np.array([r[0] for r in rows if t0 + a <= r[0] < t0 + b]) - t0
-    v = np.array([r[1] for r in rows if t0 + a <= r[0] < t0 + b])
-    return 2 * abs(np.mean((v - v.mean()) * np.exp(-2j * np.pi * freq * t)))
+        assert np.max(np.abs(eff_sine)) < 0.5, f"pan effort saturated {state}"
 
 
 # ---- 4. parameters through the standard services ----

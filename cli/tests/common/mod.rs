@@ -12,6 +12,27 @@ pub fn eots<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
         .expect("run the eots binary")
 }
 
+/// `eots args` with extra environment variables (e.g. a `ROS_DOMAIN_ID` of the test's own, so
+/// DDS tests running at the same time cannot hear each other).
+pub fn eots_env<S: AsRef<std::ffi::OsStr>>(args: &[S], env: &[(&str, &str)]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_eots"))
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .expect("run the eots binary")
+}
+
+/// Like [`json`], with extra environment variables.
+pub fn json_env<S: AsRef<std::ffi::OsStr>>(args: &[S], env: &[(&str, &str)]) -> serde_json::Value {
+    let out = eots_env(args, env);
+    assert!(
+        out.status.success(),
+        "eots failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
 pub fn json<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> serde_json::Value {
     let out = eots(args);
     assert!(

@@ -117,7 +117,7 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
-    let out = node.publisher::<Imu>(topics::BASE_IMU, topics::loop_stream())?;
+    let out = node.publisher::<Imu>(topics::BASE_IMU, topics::loop_stream(node.use_sim_time()))?;
     match node.param_string("mode").as_str() {
         "synth" => synth(&mut node, &out),
         "replay" => replay(&mut node, &out),
@@ -220,7 +220,7 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         } else {
             start.elapsed().as_nanos() as i64
         };
-        while stamp(n) <= due_ns && last.is_none_or(|l| n <= l) {
+        while stamp(n) <= due_ns && last.is_none_or(|l| n <= l) && node.running() {
             let t = if clock.is_sim() {
                 stamp(n)
             } else {

@@ -208,9 +208,9 @@ fn run() -> Result<(), NodeError> {
     )?;
     let out = Outputs {
         clock: node.publisher::<Clock>(topics::CLOCK, topics::reliable())?,
-        gyro: node.publisher::<Imu>(topics::GYRO, topics::loop_stream())?,
+        gyro: node.publisher::<Imu>(topics::GYRO, topics::loop_stream(lockstep))?,
         joints: node.publisher::<JointState>(topics::JOINT_STATES, topics::reliable())?,
-        los: node.publisher::<LosError>(topics::LOS_ERROR, topics::loop_stream())?,
+        los: node.publisher::<LosError>(topics::LOS_ERROR, topics::loop_stream(lockstep))?,
         frame: node.param_string("payload_frame_id"),
     };
     let mut waiter = Waiter::new()?;

@@ -63,6 +63,11 @@ fn specs(cfg: &eots_core::gimbal_config::GimbalConfig) -> Vec<ParamSpec> {
             "stop once this much data time has arrived, s (0: at shutdown)",
         ),
         params::string("summary_path", "", "write the run summary as JSON here"),
+        params::double(
+            "gap_periods",
+            5.0,
+            "a silence longer than this many loop periods is a gap",
+        ),
     ]
 }
 
@@ -75,6 +80,7 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         ("publish_rate_hz", v) => params::check_range(name, v, 0.01, 1000.0).map(|_| ()),
         ("settle_s" | "duration_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
         ("jitter_highpass_hz", v) => params::check_range(name, v, 0.0, 1e4).map(|_| ()),
+        ("gap_periods", v) => params::check_range(name, v, 1.01, 1e6).map(|_| ()),
         ("psd_segment_length", ParameterValue::Integer(n)) if !(8..=1 << 20).contains(n) => Err(
             format!("psd_segment_length must be in [8, 1048576], got {n}"),
         ),
@@ -163,7 +169,9 @@ fn run() -> Result<(), NodeError> {
     let mut since_start = [(0u64, 0.0f64, 0.0f64); 2]; // Welford: n, mean, M2
     let mut integrator = GyroIntegrator {
         angle: [0.0; 2],
-        corner_hz: node.param_f64("jitter_highpass_hz").max(0.01),
+        // A decade below the jitter corner: it only has to hold the gyro bias, and
+        // the jitter measurement's own high-pass then removes the slow rest.
+        corner_hz: (0.1 * node.param_f64("jitter_highpass_hz")).max(0.01),
     };
     let mut last_stamp: Option<i64> = None;
     let mut first_stamp: Option<i64> = None;
@@ -201,13 +209,16 @@ fn run() -> Result<(), NodeError> {
             }
             if let Some(l) = last_stamp {
                 let dt_s = (t - l) as f64 * 1e-9;
-                if dt_s > 1.5 / rate_hz {
+                // Real-time stamps jitter by a period or two; a gap is a stream that stopped.
+                if dt_s > node.param_f64("gap_periods") / rate_hz {
                     gaps += 1;
-                    node.warn(&format!(
-                        "gap of {:.1} ms in the LOS stream before t = {:.3} s",
-                        dt_s * 1e3,
-                        t as f64 * 1e-9
-                    ));
+                    if gaps.is_power_of_two() {
+                        node.warn(&format!(
+                            "gap of {:.1} ms in the LOS stream before t = {:.3} s ({gaps} gaps so far)",
+                            dt_s * 1e3,
+                            t as f64 * 1e-9
+                        ));
+                    }
                 }
                 if from_gyro {
                     v = integrator.step(v, dt_s.min(10.0 / rate_hz));

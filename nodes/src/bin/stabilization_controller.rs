@@ -87,11 +87,35 @@ fn apply(
     name: &str,
     value: &ParameterValue,
 ) -> Result<GimbalConfig, String> {
+    let (cfg, axis) = apply_field(config, name, value)?;
+    match axis {
+        Some(axis) => check_stable(cfg, axis, name),
+        None => Ok(cfg),
+    }
+}
+
+/// The loop of `axis` in `cfg` must be stable; `name` is the parameter that got it there.
+fn check_stable(cfg: GimbalConfig, axis: GimbalAxis, name: &str) -> Result<GimbalConfig, String> {
+    if !loop_is_stable(&cfg.axis_loop(axis), &cfg.timing()) {
+        return Err(format!(
+            "{name}: the {} loop would be unstable (its impulse response does not die out)",
+            axis.name()
+        ));
+    }
+    Ok(cfg)
+}
+
+/// `config` with one parameter set and the config's field checks passed; the axis it changed.
+fn apply_field(
+    config: &GimbalConfig,
+    name: &str,
+    value: &ParameterValue,
+) -> Result<(GimbalConfig, Option<GimbalAxis>), String> {
     let mut cfg = config.clone();
     let Some((axis_name, field)) = name.split_once('.') else {
         return match name {
-            "stale_timeout_s" => params::check_range(name, value, 1e-3, 10.0).map(|_| cfg),
-            _ => Ok(cfg),
+            "stale_timeout_s" => params::check_range(name, value, 1e-3, 10.0).map(|_| (cfg, None)),
+            _ => Ok((cfg, None)),
         };
     };
     let axis = match axis_name {
@@ -120,13 +144,7 @@ fn apply(
         _ => return Err(format!("unknown parameter {name}")),
     }
     cfg.validate().map_err(|e| e.to_string())?;
-    if !loop_is_stable(&cfg.axis_loop(axis), &cfg.timing()) {
-        return Err(format!(
-            "{name}: the {} loop would be unstable (its impulse response does not die out)",
-            axis.name()
-        ));
-    }
-    Ok(cfg)
+    Ok((cfg, Some(axis)))
 }
 
 fn main() {
@@ -135,7 +153,21 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     let loaded = config::load_from_args(NAME).map_err(NodeError)?;
-    let shared = Arc::new(Mutex::new(loaded.config.clone()));
+    // The command line's gains are taken together (a new shape and its gain may only be stable
+    // as a pair), then every loop they touched must be stable.
+    let mut start = loaded.config.clone();
+    let mut touched = Vec::new();
+    for (k, v) in &config::args_parameters(NAME) {
+        let (cfg, axis) =
+            apply_field(&start, k, v).map_err(|e| NodeError(format!("parameter {k}: {e}")))?;
+        start = cfg;
+        touched.extend(axis.map(|a| (a, k.clone())));
+    }
+    for (axis, name) in touched {
+        start =
+            check_stable(start, axis, &name).map_err(|e| NodeError(format!("parameter {e}")))?;
+    }
+    let shared = Arc::new(Mutex::new(start.clone()));
     let for_validator = Arc::clone(&shared);
     let validator: params::Validator = Arc::new(move |name, value| {
         let cfg = for_validator
@@ -143,16 +175,8 @@ fn run() -> Result<(), NodeError> {
             .map_err(|_| "internal lock".to_string())?;
         apply(&cfg, name, value).map(|_| ())
     });
-    // Start-up values go through the validator one by one, each on top of the previous ones.
+    // Each start-up value, checked again on top of all of them, passes: `start` holds them.
     let mut node = RosNode::start(NAME, &specs(&loaded.config), Arc::clone(&validator))?;
-    {
-        let mut cfg = shared
-            .lock()
-            .map_err(|_| NodeError("internal lock".into()))?;
-        for (k, v) in &node.args.parameters {
-            *cfg = apply(&cfg, k, v).map_err(|e| NodeError(format!("parameter {k}: {e}")))?;
-        }
-    }
     let cfg0 = shared
         .lock()
         .map_err(|_| NodeError("internal lock".into()))?
@@ -175,7 +199,8 @@ fn run() -> Result<(), NodeError> {
         Float64MultiArray::TYPE_NAME,
         topics::reliable_reader(10),
     )?;
-    let effort = node.publisher::<Float64MultiArray>(topics::EFFORT, topics::loop_stream())?;
+    let effort = node
+        .publisher::<Float64MultiArray>(topics::EFFORT, topics::loop_stream(node.use_sim_time()))?;
     let mut waiter = Waiter::new()?;
     waiter.watch(&mut gyro)?;
     waiter.watch(&mut rate_cmd)?;
