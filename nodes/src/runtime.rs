@@ -331,13 +331,17 @@ impl RosNode {
             .map_err(|e| NodeError(format!("subscription {name}: {e:?}")))
     }
 
-    /// Wait up to `timeout` until some reader of topic `name` has been discovered; false when
-    /// none came (or on shutdown). Publishing before that would only fill a history nobody reads.
-    pub fn wait_for_reader(&self, name: &str, timeout: std::time::Duration) -> bool {
-        let full = self.resolve(name);
+    /// Wait up to `timeout` until `publisher` has a matched subscription; false when none
+    /// came (or on shutdown). A reader merely discovered may not be matched yet, and what is
+    /// published before the match reaches it only while the writer's history still holds it.
+    pub fn wait_for_subscriber<M: Serialize>(
+        &self,
+        publisher: &Publisher<M>,
+        timeout: std::time::Duration,
+    ) -> bool {
         let until = std::time::Instant::now() + timeout;
         while self.running() && std::time::Instant::now() < until {
-            if self.node.subscription_count(&full) > 0 {
+            if publisher.get_subscription_count(&self.node) > 0 {
                 return true;
             }
             std::thread::sleep(std::time::Duration::from_millis(20));

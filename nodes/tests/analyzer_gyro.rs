@@ -2,24 +2,22 @@
 //! high-pass. A gyro reporting a 5 Hz sine of rate must give the RMS of the matching angle.
 //! Opens DDS: runs only inside tests/run's network namespace.
 
+mod common;
+
 use std::process::Command;
 use std::time::Duration;
 
 use eots_msgs::builtin_interfaces::Time;
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::std_msgs::Header;
-use eots_nodes::runtime::dds_context;
 use eots_nodes::topics;
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 
 #[test]
 fn gyro_mode_integrates_the_payload_rate_into_the_los_angle() {
     if !eots_testkit::dds_allowed("gyro_mode_integrates_the_payload_rate_into_the_los_angle") {
         return;
     }
-    let domain = "79";
-    // SAFETY: set before any thread of this test binary reads the environment.
-    unsafe { std::env::set_var("ROS_DOMAIN_ID", domain) };
+    let mut node = common::test_node("fake_gimbal", "79");
     let dir = eots_testkit::scratch_dir("nodes_analyzer_gyro");
     let summary = dir.join("summary.json");
     let mut analyzer = Command::new(env!("CARGO_BIN_EXE_los_analyzer"))
@@ -36,23 +34,15 @@ fn gyro_mode_integrates_the_payload_rate_into_the_los_angle() {
             "-p",
         ])
         .arg(format!("summary_path:={}", summary.display()))
-        .env("ROS_DOMAIN_ID", domain)
         .spawn()
         .unwrap();
-    let context = dds_context().unwrap();
-    let mut node = context
-        .new_node(
-            NodeName::new("/", "fake_gimbal").unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
-    let topic = node
-        .create_topic(
-            &Name::parse(&format!("/{}", topics::GYRO)).unwrap(),
-            MessageTypeName::new("sensor_msgs", "Imu"),
-            &topics::loop_stream(false),
-        )
-        .unwrap();
+    let topic = common::topic(
+        &node,
+        &format!("/{}", topics::GYRO),
+        "sensor_msgs",
+        "Imu",
+        &topics::loop_stream(false),
+    );
     let gyro = node.create_publisher::<Imu>(&topic, None).unwrap();
     // Angle amplitudes 100 µrad (pan) and 40 µrad (tilt) at 5 Hz: rate = A·ω·cos(ωt).
     let (f, a_pan, a_tilt) = (5.0, 100e-6, 40e-6);

@@ -5,52 +5,40 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::sensor_msgs::Imu;
-use eots_nodes::runtime::dds_context;
 use eots_nodes::topics;
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 
 #[test]
 fn px4_body_rates_are_relayed_as_flu_imu() {
     if !eots_testkit::dds_allowed("px4_body_rates_are_relayed_as_flu_imu") {
         return;
     }
-    // A domain of its own, so other tests running at the same time cannot interfere.
     let domain = "77";
-    // SAFETY: set before any thread of this test binary reads the environment.
-    unsafe { std::env::set_var("ROS_DOMAIN_ID", domain) };
+    let mut node = common::test_node("px4_sim", domain);
     let mut source = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
         .args(["--ros-args", "-p", "mode:=relay", "-p", "input_type:=px4"])
-        .env("ROS_DOMAIN_ID", domain)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let context = dds_context().unwrap();
-    let mut node = context
-        .new_node(
-            NodeName::new("/", "px4_sim").unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
-    let px4_topic = node
-        .create_topic(
-            &Name::parse(topics::PX4_ANGULAR_VELOCITY).unwrap(),
-            MessageTypeName::new("px4_msgs", "VehicleAngularVelocity"),
-            &topics::sensor_data(),
-        )
-        .unwrap();
+    let px4_topic = common::topic(
+        &node,
+        topics::PX4_ANGULAR_VELOCITY,
+        "px4_msgs",
+        "VehicleAngularVelocity",
+        &topics::sensor_data(),
+    );
     let publisher = node
         .create_publisher::<VehicleAngularVelocity>(&px4_topic, None)
         .unwrap();
-    let imu_topic = node
-        .create_topic(
-            &Name::parse(&format!("/{}", topics::BASE_IMU)).unwrap(),
-            MessageTypeName::new("sensor_msgs", "Imu"),
-            &topics::loop_stream_reader(),
-        )
-        .unwrap();
-    let subscription = node.create_subscription::<Imu>(&imu_topic, None).unwrap();
+    let subscription: ros2_client::Subscription<Imu> = common::loop_reader(
+        &mut node,
+        &format!("/{}", topics::BASE_IMU),
+        "sensor_msgs",
+        "Imu",
+    );
     let started = Instant::now();
     let mut got = None;
     let mut t = 0u64;

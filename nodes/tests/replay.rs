@@ -4,20 +4,17 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+mod common;
+
 use eots_io::ImuMcapWriter;
 use eots_msgs::sensor_msgs::Imu;
-use eots_nodes::runtime::dds_context;
 use eots_nodes::topics;
-use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions};
 
 #[test]
 fn replay_publishes_every_sample_at_the_recorded_pace() {
     if !eots_testkit::dds_allowed("replay_publishes_every_sample_at_the_recorded_pace") {
         return;
     }
-    let domain = "78";
-    // SAFETY: set before any thread of this test binary reads the environment.
-    unsafe { std::env::set_var("ROS_DOMAIN_ID", domain) };
     let dir = eots_testkit::scratch_dir("nodes_replay");
     let bag = dir.join("flight.mcap");
     let n = 400usize;
@@ -30,21 +27,13 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
     }
     w.finish().unwrap();
 
-    let context = dds_context().unwrap();
-    let mut node = context
-        .new_node(
-            NodeName::new("/", "replay_check").unwrap(),
-            NodeOptions::new().enable_rosout(false),
-        )
-        .unwrap();
-    let topic = node
-        .create_topic(
-            &Name::parse(&format!("/{}", topics::BASE_IMU)).unwrap(),
-            MessageTypeName::new("sensor_msgs", "Imu"),
-            &topics::loop_stream_reader(),
-        )
-        .unwrap();
-    let sub = node.create_subscription::<Imu>(&topic, None).unwrap();
+    let mut node = common::test_node("replay_check", "78");
+    let sub: ros2_client::Subscription<Imu> = common::loop_reader(
+        &mut node,
+        &format!("/{}", topics::BASE_IMU),
+        "sensor_msgs",
+        "Imu",
+    );
     let status = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
         .args([
             "--ros-args",
@@ -55,7 +44,6 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
             "-p",
             "rate_factor:=4.0",
         ])
-        .env("ROS_DOMAIN_ID", domain)
         .status()
         .unwrap();
     assert!(status.success());

@@ -76,7 +76,12 @@ fn specs() -> Vec<ParamSpec> {
         params::double(
             "wait_for_reader_s",
             5.0,
-            "replay: wait this long for a reader before starting, s",
+            "replay: wait this long for a matched reader before starting, s",
+        ),
+        params::double(
+            "start_delay_s",
+            0.5,
+            "replay: then wait this long, so the reader's side of the match completes too, s",
         ),
         params::string(
             "input_topic",
@@ -106,7 +111,9 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         ("rate_factor", v) => params::check_range(name, v, 1e-3, 1e3).map(|_| ()),
         ("duration_s" | "start_offset_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
         ("lookahead_s", v) => params::check_range(name, v, 1e-4, 10.0).map(|_| ()),
-        ("wait_for_reader_s", v) => params::check_range(name, v, 0.0, 3600.0).map(|_| ()),
+        ("wait_for_reader_s" | "start_delay_s", v) => {
+            params::check_range(name, v, 0.0, 3600.0).map(|_| ())
+        }
         _ => Ok(()),
     }
 }
@@ -245,7 +252,7 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
 
 /// Give reliable readers time to take the last samples before the writer goes away.
 fn linger(node: &RosNode) {
-    let until = Instant::now() + Duration::from_millis(1000);
+    let until = Instant::now() + Duration::from_millis(2000);
     while node.running() && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -285,12 +292,17 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     };
     let looping = node.param_bool("loop");
     let wait = Duration::from_secs_f64(node.param_f64("wait_for_reader_s").max(0.0));
-    if !node.wait_for_reader(topics::BASE_IMU, wait) && node.running() {
+    if !node.wait_for_subscriber(out, wait) && node.running() {
         node.warn(&format!(
             "no reader of {} after {wait:?}: replaying anyway",
             node.resolve(topics::BASE_IMU)
         ));
     }
+    // The writer has matched the reader; the reader may not have matched the writer yet, and
+    // samples it does not take before this process ends are lost with the writer's history.
+    std::thread::sleep(Duration::from_secs_f64(
+        node.param_f64("start_delay_s").max(0.0),
+    ));
     node.info(&format!(
         "replaying {} ({}) from {}, {} samples, x{factor}{}",
         path,
