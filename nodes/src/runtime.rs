@@ -9,8 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, channel};
 
 use ros2_client::{
-    Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue,
-    Publisher, QosProfile, Subscription, dds::rustdds::DomainParticipantBuilder, ros2::LogLevel,
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue, Publisher,
+    QosProfile, Subscription, dds::rustdds::DomainParticipantBuilder, ros2::LogLevel,
 };
 use serde::{Serialize, de::DeserializeOwned};
 
@@ -39,23 +39,36 @@ pub enum DiscoveryRange {
 
 /// The domain id and discovery range the environment asks for, as rcl reads them.
 pub fn dds_environment() -> Result<(u16, DiscoveryRange), NodeError> {
-    let domain = match std::env::var("ROS_DOMAIN_ID") {
-        Ok(v) if !v.trim().is_empty() => v
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .ok_or_else(|| NodeError(format!("ROS_DOMAIN_ID={v:?}: must be an integer 0..232")))?,
+    let var = |k: &str| std::env::var(k).ok();
+    parse_dds_environment(
+        var("ROS_DOMAIN_ID").as_deref(),
+        var("ROS_AUTOMATIC_DISCOVERY_RANGE").as_deref(),
+        var("ROS_LOCALHOST_ONLY").as_deref(),
+    )
+}
+
+/// [`dds_environment`] from the variables' values.
+pub fn parse_dds_environment(
+    domain_id: Option<&str>,
+    discovery_range: Option<&str>,
+    localhost_only: Option<&str>,
+) -> Result<(u16, DiscoveryRange), NodeError> {
+    let domain = match domain_id.map(str::trim) {
+        Some(v) if !v.is_empty() => {
+            v.parse::<u16>().ok().filter(|d| *d <= 232).ok_or_else(|| {
+                NodeError(format!("ROS_DOMAIN_ID={v:?}: must be an integer 0..232"))
+            })?
+        }
         _ => 0,
     };
-    let range = match std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    let range = match discovery_range
         .unwrap_or_default()
         .to_ascii_uppercase()
         .as_str()
     {
         "LOCALHOST" | "OFF" => DiscoveryRange::Localhost,
         "" | "SUBNET" | "SYSTEM_DEFAULT" => {
-            if std::env::var("ROS_LOCALHOST_ONLY").as_deref() == Ok("1") {
+            if localhost_only == Some("1") {
                 DiscoveryRange::Localhost
             } else {
                 DiscoveryRange::Subnet
@@ -80,7 +93,6 @@ pub fn dds_context() -> Result<Context, NodeError> {
             .build()?,
         DiscoveryRange::Subnet => DomainParticipantBuilder::new(domain).build()?,
     };
-    let _ = ContextOptions::new; // the builder above is ContextOptions plus the network filter
     Ok(Context::from_domain_participant(participant)?)
 }
 
@@ -433,6 +445,33 @@ pub fn run_node(name: &str, main: impl FnOnce() -> Result<(), NodeError>) -> ! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_environment_is_read_as_rcl_reads_it() {
+        use DiscoveryRange::*;
+        let env = |d, r, l| parse_dds_environment(d, r, l).map_err(|e| e.0);
+        assert_eq!(env(None, None, None), Ok((0, Subnet)));
+        assert_eq!(
+            env(Some("42"), Some("localhost"), None),
+            Ok((42, Localhost))
+        );
+        assert_eq!(
+            env(Some(" 7 "), Some("SUBNET"), Some("1")),
+            Ok((7, Localhost))
+        );
+        assert_eq!(env(Some(""), Some("OFF"), None), Ok((0, Localhost)));
+        assert!(
+            env(Some("233"), None, None)
+                .unwrap_err()
+                .contains("ROS_DOMAIN_ID")
+        );
+        assert!(env(Some("x"), None, None).unwrap_err().contains("0..232"));
+        assert!(
+            env(None, Some("LAN"), None)
+                .unwrap_err()
+                .contains("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        );
+    }
 
     #[test]
     fn names_resolve_like_rcl() {
