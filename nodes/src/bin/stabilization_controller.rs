@@ -6,7 +6,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use eots_core::gimbal_config::{GimbalAxis, GimbalConfig, shape_from_key};
+use eots_core::gimbal_config::{AxisConfig, GimbalAxis, GimbalConfig, shape_from_key};
 use eots_core::rate_loop::DiscreteRateController;
 use eots_core::simulate::loop_is_stable;
 use eots_msgs::sensor_msgs::Imu;
@@ -18,6 +18,49 @@ use eots_nodes::{config, topics};
 use ros2_client::ParameterValue;
 
 const NAME: &str = "stabilization_controller";
+
+/// The numeric parameters of each axis, `<axis>.<field>`: one list for declaring them and for
+/// setting them, so the two cannot drift apart. (`<axis>.shape` is the one string.)
+type Get = fn(&AxisConfig) -> f64;
+type Set = fn(&mut AxisConfig, f64);
+const NUMERIC_GAINS: [(&str, &str, Get, Set); 6] = [
+    (
+        "kp_nm_s_per_rad",
+        "proportional gain, N·m·s/rad",
+        |a| a.controller.kp_nm_s_per_rad,
+        |a, x| a.controller.kp_nm_s_per_rad = x,
+    ),
+    (
+        "integrator_hz",
+        "PI corner, Hz",
+        |a| a.controller.integrator_hz,
+        |a, x| a.controller.integrator_hz = x,
+    ),
+    (
+        "boost_hz",
+        "low-frequency boost (LPF) corner, Hz",
+        |a| a.controller.boost_hz,
+        |a, x| a.controller.boost_hz = x,
+    ),
+    (
+        "lead_zero_hz",
+        "lead zero, Hz",
+        |a| a.controller.lead_zero_hz,
+        |a, x| a.controller.lead_zero_hz = x,
+    ),
+    (
+        "lead_pole_hz",
+        "lead pole, Hz",
+        |a| a.controller.lead_pole_hz,
+        |a, x| a.controller.lead_pole_hz = x,
+    ),
+    (
+        "torque_limit_nm",
+        "output saturation, N·m",
+        |a| a.actuator.torque_limit_nm,
+        |a, x| a.actuator.torque_limit_nm = x,
+    ),
+];
 
 fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
     let mut v = vec![
@@ -39,43 +82,15 @@ fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
     ];
     for axis in GimbalAxis::ALL {
         let a = cfg.axis(axis);
-        let c = &a.controller;
         let p = |field: &str| format!("{}.{field}", axis.name());
         v.push(params::string(
             p("shape"),
-            c.shape.key(),
+            a.controller.shape.key(),
             "p, pi, pi_lpf, pi_lead or pi_lpf_lead",
         ));
-        v.push(params::double(
-            p("kp_nm_s_per_rad"),
-            c.kp_nm_s_per_rad,
-            "proportional gain, N·m·s/rad",
-        ));
-        v.push(params::double(
-            p("integrator_hz"),
-            c.integrator_hz,
-            "PI corner, Hz",
-        ));
-        v.push(params::double(
-            p("boost_hz"),
-            c.boost_hz,
-            "low-frequency boost (LPF) corner, Hz",
-        ));
-        v.push(params::double(
-            p("lead_zero_hz"),
-            c.lead_zero_hz,
-            "lead zero, Hz",
-        ));
-        v.push(params::double(
-            p("lead_pole_hz"),
-            c.lead_pole_hz,
-            "lead pole, Hz",
-        ));
-        v.push(params::double(
-            p("torque_limit_nm"),
-            a.actuator.torque_limit_nm,
-            "output saturation, N·m",
-        ));
+        for (field, doc, get, _) in NUMERIC_GAINS {
+            v.push(params::double(p(field), get(a), doc));
+        }
     }
     v
 }
@@ -124,24 +139,19 @@ fn apply_field(
         _ => return Err(format!("unknown parameter {name}")),
     };
     let a = cfg.axis_mut(axis);
-    let c = &mut a.controller;
-    let number = || params::check_range(name, value, f64::MIN, f64::MAX);
-    match field {
-        "shape" => {
-            let ParameterValue::String(key) = value else {
-                return Err(format!("{name} must be a string"));
-            };
-            c.shape = shape_from_key(key).ok_or_else(|| {
-                format!("{name}: unknown shape {key:?} (p, pi, pi_lpf, pi_lead, pi_lpf_lead)")
-            })?;
-        }
-        "kp_nm_s_per_rad" => c.kp_nm_s_per_rad = number()?,
-        "integrator_hz" => c.integrator_hz = number()?,
-        "boost_hz" => c.boost_hz = number()?,
-        "lead_zero_hz" => c.lead_zero_hz = number()?,
-        "lead_pole_hz" => c.lead_pole_hz = number()?,
-        "torque_limit_nm" => a.actuator.torque_limit_nm = number()?,
-        _ => return Err(format!("unknown parameter {name}")),
+    if field == "shape" {
+        let ParameterValue::String(key) = value else {
+            return Err(format!("{name} must be a string"));
+        };
+        a.controller.shape = shape_from_key(key).ok_or_else(|| {
+            format!("{name}: unknown shape {key:?} (p, pi, pi_lpf, pi_lead, pi_lpf_lead)")
+        })?;
+    } else {
+        let (_, _, _, set) = NUMERIC_GAINS
+            .iter()
+            .find(|(f, ..)| *f == field)
+            .ok_or_else(|| format!("unknown parameter {name}"))?;
+        set(a, params::check_range(name, value, f64::MIN, f64::MAX)?);
     }
     cfg.validate().map_err(|e| e.to_string())?;
     Ok((cfg, Some(axis)))
