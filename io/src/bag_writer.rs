@@ -1,4 +1,4 @@
-//! A rosbag2-compatible MCAP of any number of topics of any types: what `ros2 bag play`,
+//! A rosbag2-compatible MCAP bag of any number of topics of any types: what `ros2 bag play`,
 //! Foxglove, PlotJuggler and the Python `rosbags`/`mcap-ros2-support` readers accept.
 //!
 //! It follows what rosbag2 (Jazzy) and its `rosbag2_storage_mcap` plugin write: profile `ros2`;
@@ -8,13 +8,20 @@
 //! compressed (zstd unless asked otherwise) and carry CRCs. On request, a rosbag2
 //! `metadata.yaml` (version 9) makes the MCAP's folder a bag directory.
 //!
-//! The file is written as `<name>.partial` beside its path and renamed by
-//! [`BagWriter::finish`], so the path only ever holds a complete MCAP.
+//! A bag may be split into several files by size or duration, like `ros2 bag record
+//! --max-bag-size/--max-bag-duration`: `run.mcap` becomes `run_0.mcap`, `run_1.mcap`, ...,
+//! each a complete MCAP with every topic, and `metadata.yaml` lists them in order.
+//!
+//! Each file is written as `<name>.partial` beside its path and renamed once complete, so a
+//! bag's paths only ever hold complete MCAPs. When writing fails (a full disk, a file-size
+//! limit), the file is cut back to its last complete record and closed where it stands, so
+//! everything up to there stays readable.
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use eots_msgs::{RosMessage, try_encode_cdr};
@@ -24,7 +31,8 @@ use mcap::{Compression, WriteOptions};
 use crate::WriteError;
 use crate::csv_writer::partial_path;
 use crate::qos::OfferedQos;
-use crate::rosbag2_metadata::{self, BagDescription, TopicEntry};
+use crate::recover::seal_in_place;
+use crate::rosbag2_metadata::{self, BagDescription, FileEntry, TopicEntry};
 
 /// How chunks are compressed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
@@ -38,16 +46,36 @@ pub enum ChunkCompression {
     Lz4,
 }
 
-/// How [`BagWriter::create`] lays out the file.
+/// When a bag goes on in a new file, as `ros2 bag record --max-bag-size/--max-bag-duration`.
+/// Neither set: one file.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub struct SplitPolicy {
+    /// A new file starts once the current one holds this many bytes. A file grows as its
+    /// chunks are written, so it ends at most one compressed chunk past this.
+    pub max_file_bytes: Option<u64>,
+    /// A new file starts with the first message logged this long or longer after the current
+    /// file's first message.
+    pub max_file_duration_ns: Option<i64>,
+}
+
+impl SplitPolicy {
+    /// Whether this policy splits at all (then files are numbered `_0`, `_1`, ...).
+    pub fn splits(&self) -> bool {
+        self.max_file_bytes.is_some() || self.max_file_duration_ns.is_some()
+    }
+}
+
+/// How [`BagWriter::create`] lays out the bag.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BagWriterOptions {
     pub compression: ChunkCompression,
     /// Target uncompressed chunk size, bytes: a chunk is closed once it holds more than this.
     /// Default 1 MiB, the `mcap` crate's (rosbag2's C++ writer uses 768 KiB).
     pub chunk_size: u64,
-    /// Also write a rosbag2 `metadata.yaml` (version 9) into this directory when finishing,
-    /// making it a bag that `ros2 bag play DIR` accepts. Normally the MCAP's own folder.
+    /// Also write a rosbag2 `metadata.yaml` (version 9) into this directory, making it a bag
+    /// that `ros2 bag play DIR` accepts. Normally the MCAP's own folder.
     pub rosbag2_metadata_dir: Option<PathBuf>,
+    pub split: SplitPolicy,
 }
 
 impl Default for BagWriterOptions {
@@ -56,6 +84,7 @@ impl Default for BagWriterOptions {
             compression: ChunkCompression::Zstd,
             chunk_size: WriteOptions::DEFAULT_CHUNK_SIZE,
             rosbag2_metadata_dir: None,
+            split: SplitPolicy::default(),
         }
     }
 }
@@ -79,12 +108,24 @@ pub struct TopicSummary {
     pub end_ns: Option<i64>,
 }
 
+/// One storage file of a finished bag.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileSummary {
+    pub path: PathBuf,
+    pub message_count: u64,
+    pub start_ns: Option<i64>,
+    pub end_ns: Option<i64>,
+    pub bytes: u64,
+}
+
 /// What [`BagWriter::finish`] wrote.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BagSummary {
-    /// The complete MCAP file.
+    /// The MCAP file: the path asked for, or for a split bag its first file.
     pub path: PathBuf,
-    /// The `metadata.yaml` written beside it, if one was asked for.
+    /// Every storage file, in order (one unless split).
+    pub files: Vec<FileSummary>,
+    /// The `metadata.yaml` written, if one was asked for.
     pub metadata_path: Option<PathBuf>,
     /// In the order they were added.
     pub topics: Vec<TopicSummary>,
@@ -92,11 +133,11 @@ pub struct BagSummary {
     /// Earliest and latest log time of the bag, ns; `None` without messages.
     pub start_ns: Option<i64>,
     pub end_ns: Option<i64>,
-    /// Size of the MCAP file.
+    /// Size of all its files.
     pub bytes: u64,
 }
 
-/// Writes messages of many topics and types to one rosbag2-compatible MCAP file.
+/// Writes messages of many topics and types to a rosbag2-compatible MCAP bag.
 ///
 /// ```no_run
 /// use std::path::Path;
@@ -122,24 +163,33 @@ pub struct BagSummary {
 /// # }
 /// ```
 ///
-/// The file is written as `<name>.partial` beside `path` and renamed to `path` by
-/// [`finish`](Self::finish), so `path` only ever holds a complete MCAP. Dropping the writer
-/// without `finish` (an error, a panic) deletes the partial file: nothing claims to be a bag
-/// that is not. If the process is killed, the `.partial` file stays, named as what it is.
+/// Files are written as `<name>.partial` and renamed by [`finish`](Self::finish) (or when the
+/// bag moves on to its next file), so a bag path only ever holds a complete MCAP. Dropping the
+/// writer without `finish` (an error, a panic) deletes the partial file: nothing claims to be
+/// a bag that is not. If the process is killed, the `.partial` file stays, named as what it is,
+/// for `eots bag recover`.
 ///
-/// Each topic's messages get sequence numbers 0, 1, 2... in the order written. Log times need
-/// not be ordered (the MCAP index and the summary's time bounds cope), but must not be negative.
+/// Once a write fails for lack of space or a file-size limit, every later write fails too,
+/// and `finish` closes the file at its last complete chunk and reports
+/// [`WriteError::StoppedEarly`]: the bag holds everything before, readable.
+///
+/// Each topic's messages get sequence numbers 0, 1, 2... in the order written, across files.
+/// Log times need not be ordered (the MCAP index and the summary's time bounds cope), but must
+/// not be negative.
 pub struct BagWriter {
     /// Tells this writer's [`TopicId`]s from any other's.
     id: u64,
     path: PathBuf,
-    partial: PathBuf,
-    /// `None` once [`finish`](Self::finish) ran, whatever its outcome.
-    writer: Option<mcap::Writer<BufWriter<File>>>,
+    options: BagWriterOptions,
+    /// The file being written; `None` once writing failed or [`finish`](Self::finish) ran.
+    file: Option<OpenFile>,
+    /// The file whose writing failed, for `finish` to salvage; later writes are refused.
+    broken: Option<BrokenFile>,
+    /// Files completed so far, in order.
+    done: Vec<FileSummary>,
     topics: Vec<Topic>,
     /// Type name to the schema written for it.
     types: BTreeMap<String, TypeSchema>,
-    metadata_dir: Option<PathBuf>,
 }
 
 struct Topic {
@@ -147,7 +197,6 @@ struct Topic {
     type_name: String,
     type_hash: String,
     qos: OfferedQos,
-    channel_id: u16,
     sequence: u32,
     message_count: u64,
     start_ns: Option<i64>,
@@ -155,23 +204,119 @@ struct Topic {
 }
 
 struct TypeSchema {
-    schema_id: u16,
     schema: String,
     type_hash: String,
+}
+
+/// The storage file being written.
+struct OpenFile {
+    path: PathBuf,
+    partial: PathBuf,
+    writer: mcap::Writer<CountingFile>,
+    /// Bytes handed to the file so far: what a size split is judged by.
+    written: Arc<AtomicU64>,
+    /// This file's schema id per type name, channel id per topic index.
+    schema_ids: BTreeMap<String, u16>,
+    channel_ids: Vec<u16>,
+    /// Messages per topic index in this file.
+    counts: Vec<u64>,
+    start_ns: Option<i64>,
+    end_ns: Option<i64>,
+}
+
+/// A storage file whose writing failed: what is needed to close it where it stands.
+struct BrokenFile {
+    path: PathBuf,
+    partial: PathBuf,
+    channel_ids: Vec<u16>,
+    counts: Vec<u64>,
+    cause: String,
+}
+
+/// The file under the MCAP writer, counting how far it reached.
+struct CountingFile {
+    inner: BufWriter<File>,
+    position: u64,
+    written: Arc<AtomicU64>,
+}
+
+impl Write for CountingFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.position += n as u64;
+        self.written.fetch_max(self.position, Ordering::Relaxed);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl Seek for CountingFile {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        self.position = self.inner.seek(pos)?;
+        Ok(self.position)
+    }
 }
 
 static NEXT_WRITER_ID: AtomicU64 = AtomicU64::new(0);
 
 impl BagWriter {
-    /// Starts an MCAP at `path` (written as `path.partial` until [`finish`](Self::finish)),
-    /// with no topics yet.
+    /// Starts a bag at `path` (written as `path.partial` until [`finish`](Self::finish); with a
+    /// split policy, as `stem_0.mcap`, `stem_1.mcap`, ... beside it), with no topics yet.
     pub fn create(path: &Path, options: BagWriterOptions) -> Result<Self, WriteError> {
-        let partial = partial_path(path);
-        let file = File::create(&partial).map_err(|source| WriteError::Io {
+        let mut bag = BagWriter {
+            id: NEXT_WRITER_ID.fetch_add(1, Ordering::Relaxed),
             path: path.to_path_buf(),
+            options,
+            file: None,
+            broken: None,
+            done: Vec::new(),
+            topics: Vec::new(),
+            types: BTreeMap::new(),
+        };
+        bag.file = Some(bag.open_file(bag.file_path(0))?);
+        Ok(bag)
+    }
+
+    /// The path of the bag's first MCAP file.
+    pub fn path(&self) -> &Path {
+        self.done
+            .first()
+            .map(|f| f.path.as_path())
+            .or(self.file.as_ref().map(|f| f.path.as_path()))
+            .unwrap_or(&self.path)
+    }
+
+    /// Asks for a rosbag2 `metadata.yaml` in `dir`, as [`BagWriterOptions::rosbag2_metadata_dir`]
+    /// does. It is written only once a file is complete and in place, so it never describes a
+    /// file that is not there.
+    pub fn write_rosbag2_metadata(&mut self, dir: &Path) {
+        self.options.rosbag2_metadata_dir = Some(dir.to_path_buf());
+    }
+
+    /// Path of storage file `index`: the bag's path, or `stem_index.ext` beside it when split.
+    fn file_path(&self, index: usize) -> PathBuf {
+        if !self.options.split.splits() {
+            return self.path.clone();
+        }
+        let stem = self.path.file_stem().unwrap_or_default().to_string_lossy();
+        let name = match self.path.extension() {
+            Some(ext) => format!("{stem}_{index}.{}", ext.to_string_lossy()),
+            None => format!("{stem}_{index}"),
+        };
+        self.path.with_file_name(name)
+    }
+
+    /// Opens storage file `path` and declares every topic known so far in it.
+    fn open_file(&self, path: PathBuf) -> Result<OpenFile, WriteError> {
+        let partial = partial_path(&path);
+        let file = File::create(&partial).map_err(|source| WriteError::Io {
+            path: path.clone(),
             source,
         })?;
-        let compression = match options.compression {
+        let compression = match self.options.compression {
             ChunkCompression::None => None,
             ChunkCompression::Zstd => Some(Compression::Zstd),
             ChunkCompression::Lz4 => Some(Compression::Lz4),
@@ -184,40 +329,43 @@ impl BagWriter {
                 mcap::LIBRARY_IDENTIFIER
             ))
             .compression(compression)
-            .chunk_size(Some(options.chunk_size))
+            .chunk_size(Some(self.options.chunk_size))
             .compression_threads(0)
             .calculate_chunk_crcs(true);
-        let writer = match mcap_options.create(BufWriter::new(file)) {
+        let written = Arc::new(AtomicU64::new(0));
+        let counting = CountingFile {
+            inner: BufWriter::new(file),
+            position: 0,
+            written: written.clone(),
+        };
+        let writer = match mcap_options.create(counting) {
             Ok(writer) => writer,
             Err(err) => {
                 let _ = std::fs::remove_file(&partial);
                 return Err(WriteError::Mcap {
-                    path: path.to_path_buf(),
+                    path,
                     message: err.to_string(),
                 });
             }
         };
-        Ok(BagWriter {
-            id: NEXT_WRITER_ID.fetch_add(1, Ordering::Relaxed),
-            path: path.to_path_buf(),
+        let mut file = OpenFile {
+            path,
             partial,
-            writer: Some(writer),
-            topics: Vec::new(),
-            types: BTreeMap::new(),
-            metadata_dir: options.rosbag2_metadata_dir,
-        })
-    }
-
-    /// The final path of the MCAP file.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Asks [`finish`](Self::finish) to also write a rosbag2 `metadata.yaml` into `dir`, as
-    /// [`BagWriterOptions::rosbag2_metadata_dir`] does. It is written only after the MCAP is
-    /// complete and in place, so it never describes a file that is not there.
-    pub fn write_rosbag2_metadata(&mut self, dir: &Path) {
-        self.metadata_dir = Some(dir.to_path_buf());
+            writer,
+            written,
+            schema_ids: BTreeMap::new(),
+            channel_ids: Vec::new(),
+            counts: Vec::new(),
+            start_ns: None,
+            end_ns: None,
+        };
+        for index in 0..self.topics.len() {
+            if let Err(err) = file.declare(&self.topics[index], &self.types) {
+                drop(file); // removes the partial file
+                return Err(err);
+            }
+        }
+        Ok(file)
     }
 
     /// Adds topic `topic` (a fully qualified ROS 2 name such as `/imu`) of message type `T`,
@@ -244,9 +392,7 @@ impl BagWriter {
         qos: OfferedQos,
     ) -> Result<TopicId, WriteError> {
         let path = self.path.clone();
-        let Some(writer) = self.writer.as_mut() else {
-            return Err(WriteError::Finished { path });
-        };
+        self.check_writable()?;
         check_topic_name(&path, topic)?;
         if self.topics.iter().any(|t| t.name == topic) {
             return Err(WriteError::DuplicateTopic {
@@ -271,11 +417,7 @@ impl BagWriter {
                 "its type hash must not contain whitespace or control characters",
             ));
         }
-        let mcap_err = |err: mcap::McapError| WriteError::Mcap {
-            path: path.clone(),
-            message: err.to_string(),
-        };
-        let schema_id = match self.types.get(type_name) {
+        let new_type = match self.types.get(type_name) {
             Some(known) => {
                 let what = if known.schema != ros2msg_schema {
                     Some("schema")
@@ -292,41 +434,37 @@ impl BagWriter {
                         what,
                     });
                 }
-                known.schema_id
+                false
             }
             None => {
-                let schema_id = writer
-                    .add_schema(type_name, "ros2msg", ros2msg_schema.as_bytes())
-                    .map_err(mcap_err)?;
                 self.types.insert(
                     type_name.to_string(),
                     TypeSchema {
-                        schema_id,
                         schema: ros2msg_schema.to_string(),
                         type_hash: type_hash.to_string(),
                     },
                 );
-                schema_id
+                true
             }
         };
-        let metadata = BTreeMap::from([
-            ("offered_qos_profiles".to_string(), qos.to_yaml()),
-            ("topic_type_hash".to_string(), type_hash.to_string()),
-        ]);
-        let channel_id = writer
-            .add_channel(schema_id, topic, "cdr", &metadata)
-            .map_err(mcap_err)?;
-        self.topics.push(Topic {
+        let entry = Topic {
             name: topic.to_string(),
             type_name: type_name.to_string(),
             type_hash: type_hash.to_string(),
             qos,
-            channel_id,
             sequence: 0,
             message_count: 0,
             start_ns: None,
             end_ns: None,
-        });
+        };
+        let file = self.file.as_mut().expect("checked above");
+        if let Err(err) = file.declare(&entry, &self.types) {
+            if new_type {
+                self.types.remove(type_name);
+            }
+            return Err(err);
+        }
+        self.topics.push(entry);
         Ok(TopicId {
             writer: self.id,
             index: self.topics.len() - 1,
@@ -373,9 +511,7 @@ impl BagWriter {
         publish_time_ns: i64,
     ) -> Result<usize, WriteError> {
         let path = || self.path.clone();
-        if self.writer.is_none() {
-            return Err(WriteError::Finished { path: path() });
-        }
+        self.check_writable()?;
         if topic.writer != self.id || topic.index >= self.topics.len() {
             return Err(WriteError::UnknownTopicId { path: path() });
         }
@@ -387,6 +523,20 @@ impl BagWriter {
         Ok(topic.index)
     }
 
+    /// Refuses to go on once writing failed or finished.
+    fn check_writable(&self) -> Result<(), WriteError> {
+        match (&self.file, &self.broken) {
+            (Some(_), _) => Ok(()),
+            (None, Some(broken)) => Err(WriteError::Failed {
+                path: broken.path.clone(),
+                cause: broken.cause.clone(),
+            }),
+            (None, None) => Err(WriteError::Finished {
+                path: self.path.clone(),
+            }),
+        }
+    }
+
     fn write_checked(
         &mut self,
         index: usize,
@@ -394,96 +544,226 @@ impl BagWriter {
         publish_time_ns: i64,
         data: &[u8],
     ) -> Result<(), WriteError> {
-        let Some(writer) = self.writer.as_mut() else {
+        if self.split_due(log_time_ns) {
+            self.next_file()?;
+        }
+        let Some(file) = self.file.as_mut() else {
             return Err(WriteError::Finished {
                 path: self.path.clone(),
             });
         };
         let topic = &mut self.topics[index];
         // `check` refused negative times, so these conversions are exact.
-        writer
-            .write_to_known_channel(
-                &MessageHeader {
-                    channel_id: topic.channel_id,
-                    sequence: topic.sequence,
-                    log_time: log_time_ns.unsigned_abs(),
-                    publish_time: publish_time_ns.unsigned_abs(),
-                },
-                data,
-            )
-            .map_err(|err| WriteError::Mcap {
-                path: self.path.clone(),
-                message: err.to_string(),
-            })?;
+        let written = file.writer.write_to_known_channel(
+            &MessageHeader {
+                channel_id: file.channel_ids[index],
+                sequence: topic.sequence,
+                log_time: log_time_ns.unsigned_abs(),
+                publish_time: publish_time_ns.unsigned_abs(),
+            },
+            data,
+        );
+        if let Err(err) = written {
+            let cause = with_causes(&err);
+            let path = file.path.clone();
+            if let Some(file) = self.file.take() {
+                self.broken = Some(file.abandon(cause.clone()));
+            }
+            return Err(WriteError::Failed { path, cause });
+        }
         topic.sequence = topic.sequence.wrapping_add(1);
         topic.message_count += 1;
         topic.start_ns = Some(topic.start_ns.map_or(log_time_ns, |s| s.min(log_time_ns)));
         topic.end_ns = Some(topic.end_ns.map_or(log_time_ns, |e| e.max(log_time_ns)));
+        file.counts[index] += 1;
+        file.start_ns = Some(file.start_ns.map_or(log_time_ns, |s| s.min(log_time_ns)));
+        file.end_ns = Some(file.end_ns.map_or(log_time_ns, |e| e.max(log_time_ns)));
         Ok(())
     }
 
-    /// Completes the file (summary, footer), syncs it to disk, moves it to its final name,
-    /// writes `metadata.yaml` if asked, and says what was written. On error nothing is left
-    /// beside `path` (a `metadata.yaml` failure leaves the complete MCAP in place). Any later
-    /// call on this writer fails with [`WriteError::Finished`].
-    pub fn finish(&mut self) -> Result<BagSummary, WriteError> {
-        let result = self.finish_inner();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&self.partial);
-        }
-        result
+    /// Whether a message logged at `log_time_ns` belongs in a new file.
+    fn split_due(&self, log_time_ns: i64) -> bool {
+        let Some(file) = &self.file else { return false };
+        let Some(start_ns) = file.start_ns else {
+            return false; // every file holds at least one message
+        };
+        let split = self.options.split;
+        split
+            .max_file_bytes
+            .is_some_and(|max| file.written.load(Ordering::Relaxed) >= max)
+            || split
+                .max_file_duration_ns
+                .is_some_and(|max| log_time_ns.saturating_sub(start_ns) >= max)
     }
 
-    fn finish_inner(&mut self) -> Result<BagSummary, WriteError> {
-        let io = |path: &Path| {
-            let path = path.to_path_buf();
-            move |source| WriteError::Io { path, source }
-        };
-        let Some(mut writer) = self.writer.take() else {
+    /// Completes the current file, describes the bag so far in `metadata.yaml`, and opens
+    /// the next file.
+    fn next_file(&mut self) -> Result<(), WriteError> {
+        let Some(file) = self.file.take() else {
             return Err(WriteError::Finished {
                 path: self.path.clone(),
             });
         };
-        writer.finish().map_err(|err| WriteError::Mcap {
-            path: self.path.clone(),
-            message: err.to_string(),
-        })?;
-        let file = writer
-            .into_inner()
-            .into_inner()
-            .map_err(|err| io(&self.path)(err.into_error()))?;
-        file.sync_all().map_err(io(&self.path))?;
-        let bytes = file.metadata().map_err(io(&self.path))?.len();
-        drop(file);
-        std::fs::rename(&self.partial, &self.path).map_err(io(&self.path))?;
-        sync_parent_dir(&self.path);
+        let (path, partial) = (file.path.clone(), file.partial.clone());
+        let (channel_ids, counts) = (file.channel_ids.clone(), file.counts.clone());
+        match file.complete() {
+            Ok(summary) => self.done.push(summary),
+            Err(cause) => {
+                // What the file holds is saved by `finish`, as after a failed write.
+                self.broken = Some(BrokenFile {
+                    path: path.clone(),
+                    partial,
+                    channel_ids,
+                    counts,
+                    cause: cause.clone(),
+                });
+                return Err(WriteError::Failed { path, cause });
+            }
+        }
+        self.write_metadata()?;
+        let next = self.file_path(self.done.len());
+        self.file = Some(self.open_file(next)?);
+        Ok(())
+    }
 
-        let start_ns = self.topics.iter().filter_map(|t| t.start_ns).min();
-        let end_ns = self.topics.iter().filter_map(|t| t.end_ns).max();
-        let metadata_path = match self.metadata_dir.clone() {
-            Some(dir) => Some(rosbag2_metadata::write(
-                &dir,
-                &BagDescription {
-                    mcap_path: &self.path,
-                    topics: self
-                        .topics
-                        .iter()
-                        .map(|t| TopicEntry {
-                            name: &t.name,
-                            type_name: &t.type_name,
-                            type_hash: &t.type_hash,
-                            qos: t.qos,
-                            message_count: t.message_count,
-                        })
-                        .collect(),
-                    start_ns,
-                    end_ns,
-                },
-            )?),
-            None => None,
+    /// `metadata.yaml` describing the completed files, if one was asked for.
+    fn write_metadata(&self) -> Result<Option<PathBuf>, WriteError> {
+        let Some(dir) = &self.options.rosbag2_metadata_dir else {
+            return Ok(None);
         };
-        Ok(BagSummary {
-            path: self.path.clone(),
+        let (start_ns, end_ns) = time_bounds(&self.done);
+        let written = rosbag2_metadata::write(
+            dir,
+            &BagDescription {
+                files: self
+                    .done
+                    .iter()
+                    .map(|f| FileEntry {
+                        path: &f.path,
+                        message_count: f.message_count,
+                        start_ns: f.start_ns,
+                        end_ns: f.end_ns,
+                    })
+                    .collect(),
+                topics: self
+                    .topics
+                    .iter()
+                    .map(|t| TopicEntry {
+                        name: &t.name,
+                        type_name: &t.type_name,
+                        type_hash: &t.type_hash,
+                        qos: t.qos,
+                        message_count: t.message_count,
+                    })
+                    .collect(),
+                start_ns,
+                end_ns,
+            },
+        )?;
+        Ok(Some(written))
+    }
+
+    /// Completes the bag (summary and footer of its file, synced to disk, moved to its final
+    /// name), writes `metadata.yaml` if asked, and says what was written. Any later call on
+    /// this writer fails with [`WriteError::Finished`].
+    ///
+    /// If writing failed, or completing the file does, the file is cut back to its last
+    /// complete chunk and closed there instead: [`WriteError::StoppedEarly`] says how many
+    /// messages it kept. Only when even that fails is the `.partial` file left, for
+    /// `eots bag recover`.
+    pub fn finish(&mut self) -> Result<BagSummary, WriteError> {
+        if let Some(file) = self.file.take() {
+            let (path, partial) = (file.path.clone(), file.partial.clone());
+            let (channel_ids, counts) = (file.channel_ids.clone(), file.counts.clone());
+            match file.complete() {
+                Ok(summary) => {
+                    self.done.push(summary);
+                    let metadata_path = self.write_metadata()?;
+                    return Ok(self.summary(metadata_path));
+                }
+                Err(cause) => {
+                    self.broken = Some(BrokenFile {
+                        path,
+                        partial,
+                        channel_ids,
+                        counts,
+                        cause,
+                    })
+                }
+            }
+        }
+        match self.broken.take() {
+            Some(broken) => self.salvage(broken),
+            None => Err(WriteError::Finished {
+                path: self.path.clone(),
+            }),
+        }
+    }
+
+    /// Closes a file whose writing failed at its last complete record, corrects the counts to
+    /// what it kept, and describes the bag as it now is.
+    fn salvage(&mut self, broken: BrokenFile) -> Result<BagSummary, WriteError> {
+        let BrokenFile {
+            path,
+            partial,
+            channel_ids,
+            counts,
+            cause,
+        } = broken;
+        let (path, partial) = (path.as_path(), partial.as_path());
+        let written: u64 = counts.iter().sum();
+        let sealed = seal_in_place(partial).and_then(|sealed| {
+            std::fs::rename(partial, path)?;
+            sync_parent_dir(path);
+            Ok(sealed)
+        });
+        let sealed = match sealed {
+            Ok(sealed) => sealed,
+            Err(seal_error) => {
+                return Err(WriteError::Unsealed {
+                    partial: partial.to_path_buf(),
+                    cause,
+                    seal_error: seal_error.to_string(),
+                });
+            }
+        };
+        let mut kept = 0;
+        for (index, topic) in self.topics.iter_mut().enumerate() {
+            let Some(&channel_id) = channel_ids.get(index) else {
+                continue;
+            };
+            let in_file = sealed.messages.get(&channel_id).copied().unwrap_or(0);
+            let lost = counts
+                .get(index)
+                .copied()
+                .unwrap_or(0)
+                .saturating_sub(in_file);
+            topic.message_count = topic.message_count.saturating_sub(lost);
+            kept += in_file;
+        }
+        self.done.push(FileSummary {
+            path: path.to_path_buf(),
+            message_count: kept,
+            start_ns: sealed.start_ns,
+            end_ns: sealed.end_ns,
+            bytes: sealed.bytes,
+        });
+        // Best effort: on a full disk even this small file may not fit.
+        let metadata = self.write_metadata().err().map(|e| e.to_string());
+        Err(WriteError::StoppedEarly {
+            path: path.to_path_buf(),
+            cause,
+            kept,
+            lost: written.saturating_sub(kept),
+            metadata_error: metadata,
+        })
+    }
+
+    fn summary(&self, metadata_path: Option<PathBuf>) -> BagSummary {
+        let (start_ns, end_ns) = time_bounds(&self.done);
+        BagSummary {
+            path: self.path().to_path_buf(),
+            files: self.done.clone(),
             metadata_path,
             topics: self
                 .topics
@@ -499,6 +779,119 @@ impl BagWriter {
             message_count: self.topics.iter().map(|t| t.message_count).sum(),
             start_ns,
             end_ns,
+            bytes: self.done.iter().map(|f| f.bytes).sum(),
+        }
+    }
+}
+
+/// An error and its sources on one line: the mcap crate's I/O error hides which one it was
+/// (a full disk, a file-size limit) in its source.
+fn with_causes(err: &dyn std::error::Error) -> String {
+    let mut text = err.to_string();
+    let mut source = err.source();
+    while let Some(cause) = source {
+        let more = cause.to_string();
+        if !text.contains(&more) {
+            text = format!("{text}: {more}");
+        }
+        source = cause.source();
+    }
+    text
+}
+
+fn time_bounds(files: &[FileSummary]) -> (Option<i64>, Option<i64>) {
+    (
+        files.iter().filter_map(|f| f.start_ns).min(),
+        files.iter().filter_map(|f| f.end_ns).max(),
+    )
+}
+
+impl OpenFile {
+    /// Gives up on this file after a failed write. The MCAP writer is dropped (it cannot
+    /// complete the file); what reached the disk is sealed later by `finish`.
+    fn abandon(self, cause: String) -> BrokenFile {
+        let OpenFile {
+            path,
+            partial,
+            writer,
+            channel_ids,
+            counts,
+            ..
+        } = self;
+        drop(writer);
+        BrokenFile {
+            path,
+            partial,
+            channel_ids,
+            counts,
+            cause,
+        }
+    }
+
+    /// Declares `topic` (the next topic index) in this file: its type's schema once, then its
+    /// channel.
+    fn declare(
+        &mut self,
+        topic: &Topic,
+        types: &BTreeMap<String, TypeSchema>,
+    ) -> Result<(), WriteError> {
+        let mcap_err = |err: mcap::McapError| WriteError::Mcap {
+            path: self.path.clone(),
+            message: err.to_string(),
+        };
+        let schema_id = match self.schema_ids.get(&topic.type_name) {
+            Some(&id) => id,
+            None => {
+                let schema = &types[&topic.type_name].schema;
+                let id = self
+                    .writer
+                    .add_schema(&topic.type_name, "ros2msg", schema.as_bytes())
+                    .map_err(mcap_err)?;
+                self.schema_ids.insert(topic.type_name.clone(), id);
+                id
+            }
+        };
+        let metadata = BTreeMap::from([
+            ("offered_qos_profiles".to_string(), topic.qos.to_yaml()),
+            ("topic_type_hash".to_string(), topic.type_hash.clone()),
+        ]);
+        let channel_id = self
+            .writer
+            .add_channel(schema_id, &topic.name, "cdr", &metadata)
+            .map_err(mcap_err)?;
+        self.channel_ids.push(channel_id);
+        self.counts.push(0);
+        Ok(())
+    }
+
+    /// Summary and footer, synced, renamed to the final path. On error the file is left as
+    /// `.partial` (the error says why), for the caller to salvage.
+    fn complete(self) -> Result<FileSummary, String> {
+        let OpenFile {
+            path,
+            partial,
+            mut writer,
+            start_ns,
+            end_ns,
+            counts,
+            ..
+        } = self;
+        writer.finish().map_err(|err| with_causes(&err))?;
+        let file = writer
+            .into_inner()
+            .inner
+            .into_inner()
+            .map_err(|err| err.into_error().to_string())?;
+        file.sync_all().map_err(|err| err.to_string())?;
+        let bytes = file.metadata().map_err(|err| err.to_string())?.len();
+        drop(file);
+        std::fs::rename(&partial, &path).map_err(|err| err.to_string())?;
+        sync_parent_dir(&path);
+        Ok(FileSummary {
+            path,
+            message_count: counts.iter().sum(),
+            start_ns,
+            end_ns,
             bytes,
         })
     }
@@ -506,11 +899,14 @@ impl BagWriter {
 
 impl Drop for BagWriter {
     fn drop(&mut self) {
-        if let Some(writer) = self.writer.take() {
+        // A broken file's `.partial` stays, for `eots bag recover`.
+        if let Some(file) = self.file.take() {
             // Not finished: the mcap writer completes the partial file on drop, which we then
-            // remove rather than leave something that looks like a whole recording.
-            drop(writer);
-            let _ = std::fs::remove_file(&self.partial);
+            // remove rather than leave something that looks like a whole recording. Files
+            // already completed stay: they are whole, and metadata.yaml lists them.
+            let partial = file.partial.clone();
+            drop(file);
+            let _ = std::fs::remove_file(&partial);
         }
     }
 }

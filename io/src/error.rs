@@ -233,6 +233,35 @@ pub enum WriteError {
     },
     #[error("{}: writer already finished", path.display())]
     Finished { path: PathBuf },
+    /// Writing the file failed (a full disk, a file-size limit); the bag takes no more.
+    #[error("{}: writing failed: {cause}", path.display())]
+    Failed { path: PathBuf, cause: String },
+    /// After a failed write, the file was cut back to its last complete record and closed
+    /// there: a valid MCAP holding `kept` messages.
+    #[error(
+        "{}: writing failed ({cause}); the file was closed at its last complete chunk and is \
+         readable: {kept} messages kept, {lost} lost{}",
+        path.display(),
+        metadata_error.as_ref().map(|e| format!(" (metadata.yaml not updated: {e})")).unwrap_or_default()
+    )]
+    StoppedEarly {
+        path: PathBuf,
+        cause: String,
+        kept: u64,
+        lost: u64,
+        metadata_error: Option<String>,
+    },
+    /// After a failed write, the file could not even be closed where it stands.
+    #[error(
+        "{}: writing failed ({cause}) and the file could not be closed ({seal_error}); \
+         `eots bag recover` restores its complete chunks",
+        partial.display()
+    )]
+    Unsealed {
+        partial: PathBuf,
+        cause: String,
+        seal_error: String,
+    },
     #[error("{}: frame_id must not contain a NUL character", path.display())]
     InvalidFrameId { path: PathBuf },
     #[error("{}: {what}", path.display())]

@@ -58,7 +58,8 @@ use std::path::{Path, PathBuf};
 use eots_core::series::RateSeries;
 
 pub use bag_writer::{
-    BagSummary, BagWriter, BagWriterOptions, ChunkCompression, TopicId, TopicSummary,
+    BagSummary, BagWriter, BagWriterOptions, ChunkCompression, FileSummary, SplitPolicy, TopicId,
+    TopicSummary,
 };
 pub use csv_writer::write_rate_csv;
 pub use detect::detect_format;

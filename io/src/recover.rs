@@ -171,3 +171,115 @@ pub fn recover_mcap(input: &Path, output: &Path) -> Result<RecoveryReport, Recov
         input_was_complete: complete,
     })
 }
+
+/// What [`seal_in_place`] left: a valid MCAP of `bytes` bytes holding `messages` per channel id.
+pub(crate) struct Sealed {
+    pub bytes: u64,
+    pub messages: BTreeMap<u16, u64>,
+    pub start_ns: Option<i64>,
+    pub end_ns: Option<i64>,
+}
+
+/// MCAP opcodes the seal needs to know.
+const OP_FOOTER: u8 = 0x02;
+const OP_DATA_END: u8 = 0x0F;
+
+/// Closes an unfinished MCAP where it stands, in place: cut back to the end of its last
+/// complete record, then a Data End record, a Footer without summary (valid MCAP: readers
+/// then scan the data section) and the end magic, 50 bytes in all. This needs no space
+/// beyond what the cut frees, which is what a full disk leaves. A record is complete when
+/// its stated length fits in the file; a chunk still being written has a placeholder length
+/// that never fits, and bytes that reached the disk before a failed write are sound.
+pub(crate) fn seal_in_place(path: &Path) -> std::io::Result<Sealed> {
+    use std::io::{Seek, SeekFrom, Write};
+    let invalid = |what: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, what);
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path)?;
+    let len = file.metadata()?.len();
+    let mut magic = [0u8; 8];
+    file.read_exact(&mut magic)
+        .map_err(|_| invalid("shorter than the MCAP magic"))?;
+    if magic[..] != *mcap::MAGIC {
+        return Err(invalid("no MCAP magic at its start"));
+    }
+    let mut end = magic.len() as u64;
+    let mut has_data_end = false;
+    loop {
+        let mut head = [0u8; 9];
+        file.seek(SeekFrom::Start(end))?;
+        if end + 9 > len || file.read_exact(&mut head).is_err() {
+            break;
+        }
+        let opcode = head[0];
+        let body = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+        let record_end = match (end + 9).checked_add(body) {
+            Some(e) if e <= len => e,
+            _ => break,
+        };
+        if opcode == OP_FOOTER {
+            break; // an earlier attempt's footer: rewritten below
+        }
+        end = record_end;
+        if opcode == OP_DATA_END {
+            has_data_end = true;
+            break; // the summary after it may be cut: drop it, the data section is whole
+        }
+    }
+    file.set_len(end)?;
+    file.seek(SeekFrom::Start(end))?;
+    let mut trailer = Vec::with_capacity(50);
+    if !has_data_end {
+        trailer.push(OP_DATA_END);
+        trailer.extend_from_slice(&4u64.to_le_bytes());
+        trailer.extend_from_slice(&0u32.to_le_bytes()); // data section CRC 0: not computed
+    }
+    trailer.push(OP_FOOTER);
+    trailer.extend_from_slice(&20u64.to_le_bytes());
+    trailer.extend_from_slice(&0u64.to_le_bytes()); // no summary section
+    trailer.extend_from_slice(&0u64.to_le_bytes()); // no summary offsets
+    trailer.extend_from_slice(&0u32.to_le_bytes()); // summary CRC 0: none
+    trailer.extend_from_slice(mcap::MAGIC);
+    if let Err(err) = file.write_all(&trailer).and_then(|()| file.sync_all()) {
+        let _ = file.set_len(end); // leave it ending at a record, for `eots bag recover`
+        return Err(err);
+    }
+    let bytes = end + trailer.len() as u64;
+    drop(file);
+    count_messages(path, bytes)
+}
+
+/// Messages per channel and the log time bounds of a complete MCAP, read linearly.
+fn count_messages(path: &Path, bytes: u64) -> std::io::Result<Sealed> {
+    let mut file = File::open(path)?;
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default().with_validate_chunk_crcs(true),
+    );
+    let mut sealed = Sealed {
+        bytes,
+        messages: BTreeMap::new(),
+        start_ns: None,
+        end_ns: None,
+    };
+    let invalid = |e: mcap::McapError| std::io::Error::new(std::io::ErrorKind::InvalidData, e);
+    while let Some(event) = reader.next_event() {
+        match event.map_err(invalid)? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = file.read(reader.insert(need))?;
+                reader.notify_read(n);
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                if let Record::Message { header, .. } =
+                    mcap::parse_record(opcode, data).map_err(invalid)?
+                {
+                    *sealed.messages.entry(header.channel_id).or_default() += 1;
+                    let t = header.log_time as i64;
+                    sealed.start_ns = Some(sealed.start_ns.map_or(t, |s| s.min(t)));
+                    sealed.end_ns = Some(sealed.end_ns.map_or(t, |e| e.max(t)));
+                }
+            }
+        }
+    }
+    Ok(sealed)
+}

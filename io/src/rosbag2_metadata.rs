@@ -139,16 +139,25 @@ pub(crate) struct TopicEntry<'a> {
     pub message_count: u64,
 }
 
-/// What [`write`] describes: one MCAP storage file and its topics.
+/// One storage file of a bag being described.
+pub(crate) struct FileEntry<'a> {
+    pub path: &'a Path,
+    pub message_count: u64,
+    /// Earliest and latest log time in the file, ns; `None` without messages.
+    pub start_ns: Option<i64>,
+    pub end_ns: Option<i64>,
+}
+
+/// What [`write`] describes: the bag's MCAP storage files, in order, and its topics.
 pub(crate) struct BagDescription<'a> {
-    pub mcap_path: &'a Path,
+    pub files: Vec<FileEntry<'a>>,
     pub topics: Vec<TopicEntry<'a>>,
     /// Earliest and latest log time, ns; `None` without messages.
     pub start_ns: Option<i64>,
     pub end_ns: Option<i64>,
 }
 
-/// Writes `dir/metadata.yaml` describing `bag` (a file that is already complete and in place),
+/// Writes `dir/metadata.yaml` describing `bag` (files that are already complete and in place),
 /// atomically: beside it as `.partial`, synced, then renamed. Returns the path written.
 pub(crate) fn write(dir: &Path, bag: &BagDescription<'_>) -> Result<PathBuf, WriteError> {
     let meta_path = dir.join("metadata.yaml");
@@ -156,13 +165,19 @@ pub(crate) fn write(dir: &Path, bag: &BagDescription<'_>) -> Result<PathBuf, Wri
         path: meta_path.clone(),
         source,
     };
-    let file_ref = relative_to(bag.mcap_path, dir).map_err(io)?;
-    let text = serde_yaml_ng::to_string(&yaml::metadata(&file_ref, bag)).map_err(|err| {
+    let file_refs = bag
+        .files
+        .iter()
+        .map(|f| relative_to(f.path, dir))
+        .collect::<std::io::Result<Vec<_>>>()
+        .map_err(io)?;
+    let text = serde_yaml_ng::to_string(&yaml::metadata(&file_refs, bag)).map_err(|err| {
         WriteError::Mcap {
             path: meta_path.clone(),
             message: err.to_string(),
         }
     })?;
+    let text = format!("{text}{RESERVE_LINE}");
     let partial = partial_path(&meta_path);
     let result = (|| {
         let mut file = std::fs::File::create(&partial)?;
@@ -171,11 +186,61 @@ pub(crate) fn write(dir: &Path, bag: &BagDescription<'_>) -> Result<PathBuf, Wri
         drop(file);
         std::fs::rename(&partial, &meta_path)
     })();
-    if result.is_err() {
+    if let Err(err) = result {
         let _ = std::fs::remove_file(&partial);
+        if !is_out_of_space(&err) {
+            return Err(io(err));
+        }
+        // A full disk: the file there already has its blocks, so overwrite it in place. Not
+        // atomic, but the alternative is a bag whose last file no listing names.
+        rewrite_in_place(&meta_path, &text).map_err(|_| io(err))?;
     }
-    result.map_err(io)?;
     Ok(meta_path)
+}
+
+/// Written at the end of every metadata.yaml: room for the next update (another file, larger
+/// counts) to be written over the old one in place when the disk is full.
+const RESERVE_LINE: &str = concat!(
+    "# room to update this file in place on a full disk",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "                                                                                    ",
+    "\n"
+);
+
+fn is_out_of_space(err: &std::io::Error) -> bool {
+    err.kind() == std::io::ErrorKind::StorageFull
+        || err.kind() == std::io::ErrorKind::FileTooLarge
+        || err.kind() == std::io::ErrorKind::QuotaExceeded
+}
+
+/// Writes `text` over `path` without growing it: the new text, less its own reserve, must fit
+/// in the old file; what is left of the old file is blanked as a comment.
+fn rewrite_in_place(path: &Path, text: &str) -> std::io::Result<()> {
+    use std::io::{Seek, Write};
+    let body = text.strip_suffix(RESERVE_LINE).unwrap_or(text);
+    let mut file = std::fs::OpenOptions::new().write(true).open(path)?;
+    let old_len = file.metadata()?.len() as usize;
+    if body.len() + 2 > old_len {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::StorageFull,
+            "no room to update in place",
+        ));
+    }
+    let mut bytes = body.as_bytes().to_vec();
+    bytes.push(b'#');
+    bytes.resize(old_len - 1, b' ');
+    bytes.push(b'\n');
+    file.seek(std::io::SeekFrom::Start(0))?;
+    file.write_all(&bytes)?;
+    file.sync_all()
 }
 
 /// `file`'s path as metadata.yaml should list it: relative to the bag directory when inside it.
@@ -188,7 +253,7 @@ fn relative_to(file: &Path, dir: &Path) -> std::io::Result<String> {
     })
 }
 
-/// The parts of rosbag2's metadata.yaml (version 9) for a one-file MCAP bag, with the field
+/// The parts of rosbag2's metadata.yaml (version 9) for an MCAP bag, with the field
 /// names and order of rosbag2's `convert<BagMetadata>::encode`.
 mod yaml {
     use super::*;
@@ -249,7 +314,8 @@ mod yaml {
         message_count: u64,
     }
 
-    pub fn metadata(file: &str, bag: &BagDescription<'_>) -> Metadata {
+    /// `file_refs[i]` is how the listing names `bag.files[i]`.
+    pub fn metadata(file_refs: &[String], bag: &BagDescription<'_>) -> Metadata {
         let start_ns = bag.start_ns.unwrap_or(0);
         let duration_ns = bag.end_ns.unwrap_or(start_ns) - start_ns;
         let count = bag.topics.iter().map(|t| t.message_count).sum();
@@ -280,17 +346,24 @@ mod yaml {
                     .collect(),
                 compression_format: "",
                 compression_mode: "",
-                relative_file_paths: vec![file.to_string()],
-                files: vec![FileInformation {
-                    path: file.to_string(),
-                    starting_time: StartingTime {
-                        nanoseconds_since_epoch: start_ns,
-                    },
-                    duration: Duration {
-                        nanoseconds: duration_ns,
-                    },
-                    message_count: count,
-                }],
+                relative_file_paths: file_refs.to_vec(),
+                files: file_refs
+                    .iter()
+                    .zip(&bag.files)
+                    .map(|(file_ref, file)| {
+                        let file_start_ns = file.start_ns.unwrap_or(start_ns);
+                        FileInformation {
+                            path: file_ref.clone(),
+                            starting_time: StartingTime {
+                                nanoseconds_since_epoch: file_start_ns,
+                            },
+                            duration: Duration {
+                                nanoseconds: file.end_ns.unwrap_or(file_start_ns) - file_start_ns,
+                            },
+                            message_count: file.message_count,
+                        }
+                    })
+                    .collect(),
                 custom_data: None,
                 ros_distro: "",
             },

@@ -687,6 +687,7 @@ fn each_compression_reads_back() {
                 compression,
                 chunk_size: 16 * 1024,
                 rosbag2_metadata_dir: None,
+                ..Default::default()
             },
         );
         assert_eq!(summary.metadata_path, None);
