@@ -73,6 +73,7 @@ pub(crate) fn read(path: &Path, progress: &mut Progress) -> Result<ReadSeries, R
         source: "gyro (columns 2-4)".to_string(),
         series,
         notes: Vec::new(),
+        messages: Vec::new(),
     })
 }
 

@@ -118,10 +118,12 @@ pub(crate) struct ImuSamples {
     any_header_stamp: bool,
     /// First problem met; later messages of the topic are then skipped.
     error: Option<ReadErrorKind>,
+    /// The messages themselves, when asked for.
+    messages: Option<Vec<Vec<u8>>>,
 }
 
 impl ImuSamples {
-    pub fn new(topic: &str) -> Self {
+    pub fn new(topic: &str, keep_messages: bool) -> Self {
         ImuSamples {
             topic: topic.to_string(),
             header_ns: Vec::new(),
@@ -129,6 +131,7 @@ impl ImuSamples {
             rates_rad_s: [Vec::new(), Vec::new(), Vec::new()],
             any_header_stamp: false,
             error: None,
+            messages: keep_messages.then(Vec::new),
         }
     }
 
@@ -151,6 +154,9 @@ impl ImuSamples {
         for (axis, value) in self.rates_rad_s.iter_mut().zip([v.x, v.y, v.z]) {
             axis.push(value);
         }
+        if let Some(messages) = self.messages.as_mut() {
+            messages.push(data.to_vec());
+        }
         Ok(())
     }
 
@@ -170,11 +176,8 @@ impl ImuSamples {
         }
     }
 
-    /// The series with the stamps asked for, and notes on any fallback.
-    pub fn into_series(
-        self,
-        stamp: StampSource,
-    ) -> Result<(RateSeries, Vec<String>), ReadErrorKind> {
+    /// The series with the stamps asked for, notes on any fallback, and the messages if kept.
+    pub fn into_series(self, stamp: StampSource) -> Result<ReadSeries, ReadErrorKind> {
         if let Some(err) = self.error {
             return Err(err);
         }
@@ -195,13 +198,15 @@ impl ImuSamples {
                 self.log_ns
             }
         };
-        Ok((
-            RateSeries {
+        Ok(ReadSeries {
+            source: self.topic,
+            series: RateSeries {
                 t_ns,
                 rate_rad_s: self.rates_rad_s,
             },
             notes,
-        ))
+            messages: self.messages.unwrap_or_default(),
+        })
     }
 }
 
@@ -254,7 +259,8 @@ pub(crate) fn read_bag(
     progress.set_total(total);
 
     // With the topic known there is one accumulator; otherwise one per Imu topic met.
-    let mut chosen_samples = chosen.as_deref().map(ImuSamples::new);
+    let keep = opts.keep_messages;
+    let mut chosen_samples = chosen.as_deref().map(|t| ImuSamples::new(t, keep));
     let mut candidates: BTreeMap<String, ImuSamples> = BTreeMap::new();
     let mut seen: Vec<TopicDesc> = Vec::new();
     for file in files {
@@ -282,7 +288,7 @@ pub(crate) fn read_bag(
                         None if mcap_storage::schema_name(channel) != Imu::TYPE_NAME => Ok(()),
                         None => {
                             if !candidates.contains_key(topic) {
-                                candidates.insert(topic.to_string(), ImuSamples::new(topic));
+                                candidates.insert(topic.to_string(), ImuSamples::new(topic, keep));
                             }
                             if let Some(acc) = candidates.get_mut(topic) {
                                 if channel.message_encoding != CDR {
@@ -313,7 +319,7 @@ pub(crate) fn read_bag(
                         None if !topic.is_imu() => continue,
                         None => candidates
                             .entry(topic.name.clone())
-                            .or_insert_with(|| ImuSamples::new(&topic.name)),
+                            .or_insert_with(|| ImuSamples::new(&topic.name, keep)),
                     };
                     sqlite_storage::stream(&file.path, &topic.name, progress, &mut |t, data| {
                         acc.push(t, data)
@@ -333,16 +339,9 @@ pub(crate) fn read_bag(
                 .clone();
             candidates
                 .remove(&name)
-                .unwrap_or_else(|| ImuSamples::new(&name))
+                .unwrap_or_else(|| ImuSamples::new(&name, keep))
         }
     };
-    let source = acc.topic.clone();
-    let (series, notes) = acc
-        .into_series(opts.stamp)
-        .map_err(|kind| ReadError::new(bag_path, kind))?;
-    Ok(ReadSeries {
-        source,
-        series,
-        notes,
-    })
+    acc.into_series(opts.stamp)
+        .map_err(|kind| ReadError::new(bag_path, kind))
 }

@@ -149,6 +149,9 @@ pub struct ReadOptions {
     pub topic: Option<String>,
     pub ulog_topic: UlogTopic,
     pub stamp: StampSource,
+    /// Also keep the CDR bytes of every Imu message read from a bag, in series order, for a
+    /// player that republishes them as recorded ([`FlightLog::messages`]).
+    pub keep_messages: bool,
 }
 
 /// The angular rate read from one flight log.
@@ -161,6 +164,9 @@ pub struct FlightLog {
     pub series: RateSeries,
     /// Things a user should know about how the series was obtained (e.g. a stamp fallback).
     pub notes: Vec<String>,
+    /// With [`ReadOptions::keep_messages`] and a bag: each sample's message as recorded (CDR
+    /// with its encapsulation header), `messages[i]` for sample `i`. Empty otherwise.
+    pub messages: Vec<Vec<u8>>,
 }
 
 /// One topic of a bag, as `ros2 bag info` lists it.
@@ -214,6 +220,7 @@ pub fn read_flight_log(
         source: read.source,
         series: read.series,
         notes: read.notes,
+        messages: read.messages,
     })
 }
 
@@ -300,4 +307,6 @@ pub(crate) struct ReadSeries {
     pub source: String,
     pub series: RateSeries,
     pub notes: Vec<String>,
+    /// Raw messages, when kept (bags only).
+    pub messages: Vec<Vec<u8>>,
 }

@@ -203,6 +203,7 @@ pub(crate) fn read(
         source: topic.to_string(),
         series,
         notes: Vec::new(),
+        messages: Vec::new(),
     })
 }
 

@@ -4,6 +4,7 @@
 //! `eots-core`; each node is a thin loop over it.
 
 pub mod config;
+pub mod input_guard;
 pub mod params;
 pub mod ros_args;
 pub mod runtime;

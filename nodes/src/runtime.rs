@@ -431,6 +431,21 @@ fn print_help(name: &str, specs: &[ParamSpec]) {
     );
 }
 
+/// Writes a node's end-of-run figures as pretty JSON to `path` (what `stats_path` names).
+pub fn write_stats(path: &str, stats: &impl serde::Serialize) -> Result<(), NodeError> {
+    let text = serde_json::to_string_pretty(stats).map_err(|e| NodeError(e.to_string()))?;
+    std::fs::write(path, text + "\n").map_err(|e| NodeError(format!("{path}: {e}")))
+}
+
+/// The most memory this process has held resident so far, KiB (`getrusage`'s `ru_maxrss`).
+pub fn peak_rss_kib() -> Option<u64> {
+    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage fills the struct it is given; RUSAGE_SELF is always valid.
+    let ok = unsafe { libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) } == 0;
+    // SAFETY: initialised by getrusage on success (and zeroed before).
+    ok.then(|| unsafe { usage.assume_init() }.ru_maxrss.max(0) as u64)
+}
+
 /// Run a node's main function: any error is one line on stderr and exit code 2.
 pub fn run_node(name: &str, main: impl FnOnce() -> Result<(), NodeError>) -> ! {
     match main() {

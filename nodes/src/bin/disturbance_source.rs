@@ -18,6 +18,7 @@ use eots_core::synth::{SineStream, SynthMethod, synthesize};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::Imu;
+use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::sim_time::{NodeClock, header, wall_ns};
@@ -73,6 +74,11 @@ fn specs() -> Vec<ParamSpec> {
             false,
             "replay: publish /clock from the log's time",
         ),
+        params::string(
+            "stamps",
+            "now",
+            "replay: now (header stamped when published, frame_id set) or recorded (bag messages exactly as recorded, as ros2 bag play)",
+        ),
         params::double(
             "wait_for_reader_s",
             5.0,
@@ -94,6 +100,7 @@ fn specs() -> Vec<ParamSpec> {
             "relay: px4 (VehicleAngularVelocity) or imu (sensor_msgs/Imu)",
         ),
         params::string("frame_id", "base_link", "frame of the published Imu"),
+        input_guard::max_jump_param(),
     ]
 }
 
@@ -104,6 +111,9 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         {
             Err(format!("mode must be synth, replay or relay, got {m:?}"))
         }
+        ("stamps", ParameterValue::String(m)) if !["now", "recorded"].contains(&m.as_str()) => {
+            Err(format!("stamps must be now or recorded, got {m:?}"))
+        }
         ("input_type", ParameterValue::String(m)) if !["px4", "imu"].contains(&m.as_str()) => {
             Err(format!("input_type must be px4 or imu, got {m:?}"))
         }
@@ -111,6 +121,7 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         ("rate_factor", v) => params::check_range(name, v, 1e-3, 1e3).map(|_| ()),
         ("duration_s" | "start_offset_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
         ("lookahead_s", v) => params::check_range(name, v, 1e-4, 10.0).map(|_| ()),
+        ("max_stamp_jump_s", v) => params::check_range(name, v, 1e-3, 1e6).map(|_| ()),
         ("wait_for_reader_s" | "start_delay_s", v) => {
             params::check_range(name, v, 0.0, 3600.0).map(|_| ())
         }
@@ -265,8 +276,12 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
             "mode replay needs the parameter bag (a flight log path)".into(),
         ));
     }
+    // Bags are paced by their log (receive) times and their messages kept, as ros2 bag play
+    // does; other logs have one clock and no messages.
     let opts = eots_io::ReadOptions {
         topic: Some(node.param_string("bag_topic")).filter(|t| !t.is_empty()),
+        stamp: eots_io::StampSource::Log,
+        keep_messages: true,
         ..Default::default()
     };
     let log = eots_io::read_flight_log(Path::new(&path), &opts, &mut |_, _| {})?;
@@ -291,6 +306,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         None
     };
     let looping = node.param_bool("loop");
+    let recorded = node.param_string("stamps") == "recorded";
     let wait = Duration::from_secs_f64(node.param_f64("wait_for_reader_s").max(0.0));
     if !node.wait_for_subscriber(out, wait) && node.running() {
         node.warn(&format!(
@@ -335,15 +351,24 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
                 }
             }
             let r = &series.rate_rad_s;
-            let stamp = if clock_pub.is_some() {
+            let stamp = if clock_pub.is_some() || recorded {
                 series.t_ns[i]
             } else {
                 wall_ns()
             };
-            let _ = out.publish(Imu::angular_rate_only(
-                header(stamp, &frame),
-                [r[0][i], r[1][i], r[2][i]],
-            ));
+            let msg = match log.messages.get(i) {
+                Some(raw) => {
+                    let mut msg: Imu = eots_msgs::decode_cdr(raw).map_err(|e| {
+                        NodeError(format!("{path}: message {i} cannot be decoded: {e}"))
+                    })?;
+                    if !recorded {
+                        msg.header = header(stamp, &frame);
+                    }
+                    msg
+                }
+                None => Imu::angular_rate_only(header(stamp, &frame), [r[0][i], r[1][i], r[2][i]]),
+            };
+            let _ = out.publish(msg);
             if let Some(c) = &clock_pub {
                 let _ = c.publish(Clock {
                     clock: eots_msgs::builtin_interfaces::Time::from_nanos(series.t_ns[i])
@@ -390,23 +415,28 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         node.resolve(topics::BASE_IMU)
     ));
     let mut relayed = 0u64;
-    let mut refused = 0u64;
-    let mut last_stamp: Option<i64> = None;
-    let mut forward =
-        |node: &RosNode, stamp: i64, xyz: [f64; 3], relayed: &mut u64, refused: &mut u64| {
-            if !xyz.iter().all(|v| v.is_finite()) || last_stamp.is_some_and(|t| stamp < t) {
-                *refused += 1;
-                if refused.is_power_of_two() {
+    let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
+    let mut forward = |node: &RosNode, stamp: i64, xyz: [f64; 3], relayed: &mut u64| {
+        match guard.check(stamp, &xyz) {
+            Verdict::Accept => {}
+            Verdict::Resynced => node.warn(&format!(
+                "input stamps moved to a new timeline at {:.3} s: followed",
+                stamp as f64 * 1e-9
+            )),
+            Verdict::Refuse(why) => {
+                if guard.should_warn() {
                     node.warn(&format!(
-                        "input refused (NaN/Inf or stamp going backwards); {refused} so far"
+                        "input refused ({}); {} so far",
+                        why.as_str(),
+                        guard.refused()
                     ));
                 }
                 return;
             }
-            last_stamp = Some(stamp);
-            let _ = out.publish(Imu::angular_rate_only(header(stamp, &frame), xyz));
-            *relayed += 1;
-        };
+        }
+        let _ = out.publish(Imu::angular_rate_only(header(stamp, &frame), xyz));
+        *relayed += 1;
+    };
     if px4 {
         let mut sub = node.subscription::<VehicleAngularVelocity>(
             &topic,
@@ -419,7 +449,7 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
             while let Ok(Some((m, _))) = sub.take() {
                 // PX4 body frame is FRD; ROS base_link is FLU (REP 103): y and z change sign.
                 let xyz = [m.xyz[0] as f64, -(m.xyz[1] as f64), -(m.xyz[2] as f64)];
-                forward(node, wall_ns(), xyz, &mut relayed, &mut refused);
+                forward(node, wall_ns(), xyz, &mut relayed);
             }
         }
     } else {
@@ -433,10 +463,13 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
                     0 => wall_ns(),
                     t => t,
                 };
-                forward(node, stamp, [w.x, w.y, w.z], &mut relayed, &mut refused);
+                forward(node, stamp, [w.x, w.y, w.z], &mut relayed);
             }
         }
     }
-    node.info(&format!("relayed {relayed} samples, refused {refused}"));
+    node.info(&format!(
+        "relayed {relayed} samples, refused {}",
+        guard.refused()
+    ));
     Ok(())
 }

@@ -19,7 +19,7 @@ use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::params::{self, ParamSpec};
-use eots_nodes::runtime::{NodeError, RosNode, run_node};
+use eots_nodes::runtime::{NodeError, RosNode, run_node, write_stats};
 use eots_nodes::sim_time::{header, wall_ns};
 use eots_nodes::wait::Waiter;
 use eots_nodes::{config, topics};
@@ -427,8 +427,7 @@ fn run_lockstep(
             "steps": k, "wall_s": wall, "steps_per_s": k as f64 / wall,
             "realtime_factor": k as f64 / cfg.loop_rate_hz / wall, "commands_refused": refused,
         });
-        std::fs::write(&path, format!("{stats:#}\n"))
-            .map_err(|e| NodeError(format!("{path}: {e}")))?;
+        write_stats(&path, &stats)?;
     }
     // Let reliable readers take the last samples before the writers go away.
     std::thread::sleep(Duration::from_millis(300));
@@ -448,6 +447,78 @@ struct RealtimeStats {
     latency_max_us: f64,
     /// Periods that started without the answer to the previous gyro sample.
     late_commands: u64,
+    /// Every time an input stream fell silent past the watchdog, in order.
+    outages: Vec<Outage>,
+}
+
+/// An input stream that fell silent: effort commands (torque then zero) or the disturbance
+/// (base rate then zero).
+#[derive(Debug, Clone, serde::Serialize)]
+struct Outage {
+    stream: &'static str,
+    /// When the plant acted, s since the Unix epoch (wall clock: comparable across nodes).
+    at_unix_s: f64,
+    /// How long the stream had been silent then, ms: the watchdog time plus at most a period.
+    silent_ms: f64,
+    /// How long until the stream came back, s; `None` if it never did.
+    lasted_s: Option<f64>,
+}
+
+/// Watches one input stream for silence longer than the watchdog.
+struct StreamWatch {
+    stream: &'static str,
+    last_at: Option<Instant>,
+    /// Index of the open outage in the stats, while silent.
+    open: Option<usize>,
+}
+
+impl StreamWatch {
+    fn new(stream: &'static str) -> Self {
+        StreamWatch {
+            stream,
+            last_at: None,
+            open: None,
+        }
+    }
+
+    /// Whether the stream is silent now (never heard counts as silent, without an outage).
+    fn silent(
+        &mut self,
+        timeout: Duration,
+        outages: &mut Vec<Outage>,
+        node: &RosNode,
+        consequence: &str,
+    ) -> bool {
+        let Some(last) = self.last_at else {
+            return true;
+        };
+        let silent_for = last.elapsed();
+        let silent = silent_for > timeout;
+        match (silent, self.open) {
+            (true, None) => {
+                self.open = Some(outages.len());
+                outages.push(Outage {
+                    stream: self.stream,
+                    at_unix_s: wall_ns() as f64 * 1e-9,
+                    silent_ms: silent_for.as_secs_f64() * 1e3,
+                    lasted_s: None,
+                });
+                node.warn(&format!(
+                    "watchdog: no {} for {:.1} ms, {consequence}",
+                    self.stream,
+                    silent_for.as_secs_f64() * 1e3
+                ));
+            }
+            (false, Some(i)) => {
+                self.open = None;
+                let lasted = wall_ns() as f64 * 1e-9 - outages[i].at_unix_s;
+                outages[i].lasted_s = Some(lasted);
+                node.info(&format!("{} back after {lasted:.2} s", self.stream));
+            }
+            _ => {}
+        }
+        silent
+    }
 }
 
 /// Take every effort command that has arrived: the newest valid one becomes the command, and
@@ -535,7 +606,8 @@ fn run_realtime(
         latencies_us: Vec::new(),
     };
     let mut stats = RealtimeStats::default();
-    let mut watchdog_tripped = false;
+    let mut commands = StreamWatch::new("effort command");
+    let mut disturbance = StreamWatch::new("disturbance sample");
     let mut next = Instant::now();
     let mut k = 0u64;
     while node.running() && (periods == 0 || k < periods) {
@@ -545,27 +617,28 @@ fn run_realtime(
             let v = [b[body[0]], b[body[1]]];
             if v.iter().all(|x| x.is_finite()) {
                 base_latest = v;
+                disturbance.last_at = Some(Instant::now());
             }
         }
         inbox.drain(effort_sub, limits, node);
+        commands.last_at = inbox.last_at;
         if !inbox.sent.is_empty() && k > 0 {
             stats.late_commands += 1;
         }
         // An answer that never came must not shift the matching of later ones.
         inbox.sent.clear();
         let watchdog = Duration::from_secs_f64(node.param_f64("watchdog_timeout_s"));
-        let silent = inbox.last_at.is_none_or(|t| t.elapsed() > watchdog);
-        if silent && inbox.last_at.is_some() && !watchdog_tripped {
-            watchdog_tripped = true;
-            node.warn(&format!(
-                "watchdog: no effort command for {:.0} ms, torque set to zero",
-                watchdog.as_secs_f64() * 1e3
-            ));
-        } else if !silent && watchdog_tripped {
-            watchdog_tripped = false;
-            node.info("effort commands back: watchdog released");
-        }
+        let silent = commands.silent(watchdog, &mut stats.outages, node, "torque set to zero");
         let applied = if silent { [0.0; 2] } else { inbox.command };
+        // A dead source must not leave the base turning at its last rate for ever.
+        if disturbance.silent(
+            watchdog,
+            &mut stats.outages,
+            node,
+            "base rate taken as zero",
+        ) {
+            base_latest = [0.0; 2];
+        }
         let t_ns = wall_ns();
         let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
         out.publish(t_ns, gyro, &sims, base_angle, base_prev);
@@ -613,8 +686,7 @@ fn run_realtime(
     ));
     let path = node.param_string("stats_path");
     if !path.is_empty() {
-        let text = serde_json::to_string_pretty(&stats).map_err(|e| NodeError(e.to_string()))?;
-        std::fs::write(&path, text + "\n").map_err(|e| NodeError(format!("{path}: {e}")))?;
+        write_stats(&path, &stats)?;
     }
     Ok(())
 }

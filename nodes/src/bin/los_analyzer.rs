@@ -13,6 +13,8 @@ use eots_core::psd::{Detrend, Welch, WelchConfig, Window};
 use eots_core::simulate::LosStatistics as RunStatistics;
 use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
 use eots_msgs::sensor_msgs::Imu;
+use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::sim_time::header;
@@ -68,6 +70,12 @@ fn specs(cfg: &eots_core::gimbal_config::GimbalConfig) -> Vec<ParamSpec> {
             5.0,
             "a silence longer than this many loop periods is a gap",
         ),
+        input_guard::max_jump_param(),
+        params::double(
+            "command_gap_s",
+            0.05,
+            "real time: effort commands further apart than this (by their send times) are a gap, s",
+        ),
     ]
 }
 
@@ -81,6 +89,8 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         ("settle_s" | "duration_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
         ("jitter_highpass_hz", v) => params::check_range(name, v, 0.0, 1e4).map(|_| ()),
         ("gap_periods", v) => params::check_range(name, v, 1.01, 1e6).map(|_| ()),
+        ("command_gap_s", v) => params::check_range(name, v, 1e-4, 3600.0).map(|_| ()),
+        ("max_stamp_jump_s", v) => params::check_range(name, v, 1e-3, 1e6).map(|_| ()),
         ("psd_segment_length", ParameterValue::Integer(n)) if !(8..=1 << 20).contains(n) => Err(
             format!("psd_segment_length must be in [8, 1048576], got {n}"),
         ),
@@ -106,8 +116,36 @@ struct Summary {
     jitter_highpass_hz: f64,
     duration_s: f64,
     gaps: u64,
+    /// Real time: gaps in the controller's effort commands (the loop open).
+    command_gaps: u64,
     rejected: u64,
+    /// Every gap, in order (the first 1000).
+    gap_list: Vec<Gap>,
     axes: std::collections::BTreeMap<String, AxisSummary>,
+}
+
+/// A stream that stopped for a while.
+#[derive(Debug, Clone, Serialize)]
+struct Gap {
+    /// `los` (the stream analyzed) or `effort_command`.
+    stream: &'static str,
+    /// Stamp (LOS: message stamp; effort: send time) of the sample that ended the gap, s:
+    /// since the Unix epoch in real time, simulated seconds in lockstep.
+    resumed_at_s: f64,
+    length_ms: f64,
+}
+
+/// Most gaps listed in the summary; the counts go on.
+const MAX_LISTED_GAPS: usize = 1000;
+
+fn note_gap(list: &mut Vec<Gap>, stream: &'static str, resumed_ns: i64, length_s: f64) {
+    if list.len() < MAX_LISTED_GAPS {
+        list.push(Gap {
+            stream,
+            resumed_at_s: resumed_ns as f64 * 1e-9,
+            length_ms: length_s * 1e3,
+        });
+    }
 }
 
 /// Gyro rate → LOS angle for a real gimbal: integrate, with a first-order high-pass to keep the
@@ -156,6 +194,20 @@ fn run() -> Result<(), NodeError> {
         waiter.watch(&mut s)?;
         truth_sub = Some(s);
     }
+    // The effort stream shows the loop itself: silent means the controller is gone. On sim
+    // time the whole simulation pauses with it, so only real time is watched.
+    let effort_sub = if node.use_sim_time() {
+        None
+    } else {
+        Some(node.subscription::<Float64MultiArray>(
+            topics::EFFORT,
+            Float64MultiArray::TYPE_NAME,
+            topics::reliable_reader(1000),
+        )?)
+    };
+    let mut last_command_ns: Option<i64> = None;
+    let mut command_gaps = 0u64;
+    let mut gap_list: Vec<Gap> = Vec::new();
     node.info(&format!(
         "analyzing {} at {rate_hz} Hz",
         node.resolve(if from_gyro {
@@ -175,7 +227,8 @@ fn run() -> Result<(), NodeError> {
     };
     let mut last_stamp: Option<i64> = None;
     let mut first_stamp: Option<i64> = None;
-    let (mut gaps, mut rejected) = (0u64, 0u64);
+    let mut gaps = 0u64;
+    let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
     let mut next_publish_ns: Option<i64> = None;
     let duration_s = node.param_f64("duration_s");
     let expected = (duration_s * rate_hz).round() as usize;
@@ -197,21 +250,53 @@ fn run() -> Result<(), NodeError> {
         if !samples.is_empty() {
             last_data = Instant::now();
         }
-        for (t, mut v) in samples {
-            if !v.iter().all(|x| x.is_finite()) || last_stamp.is_some_and(|l| t <= l) {
-                rejected += 1;
-                if rejected.is_power_of_two() {
-                    node.warn(&format!(
-                        "LOS sample refused (NaN/Inf or stamp not increasing); {rejected} so far"
-                    ));
+        if let Some(s) = &effort_sub {
+            let limit_s = node.param_f64("command_gap_s");
+            while let Ok(Some((_, info))) = s.take() {
+                let Some(sent_ns) = info.source_timestamp().map(|t| t.to_nanos()) else {
+                    continue;
+                };
+                if let Some(last) = last_command_ns.filter(|&l| sent_ns > l) {
+                    let dt_s = (sent_ns - last) as f64 * 1e-9;
+                    if dt_s > limit_s {
+                        command_gaps += 1;
+                        note_gap(&mut gap_list, "effort_command", sent_ns, dt_s);
+                        node.warn(&format!(
+                            "no effort command for {:.1} ms: the loop was open ({command_gaps} such gaps)",
+                            dt_s * 1e3
+                        ));
+                    }
                 }
-                continue;
+                last_command_ns = Some(last_command_ns.map_or(sent_ns, |l| l.max(sent_ns)));
+            }
+        }
+        for (t, mut v) in samples {
+            match guard.check(t, &v) {
+                Verdict::Accept => {}
+                Verdict::Resynced => {
+                    node.warn(&format!(
+                        "LOS stamps moved to a new timeline at {:.3} s: followed",
+                        t as f64 * 1e-9
+                    ));
+                    last_stamp = None; // no gap across timelines
+                }
+                Verdict::Refuse(why) => {
+                    if guard.should_warn() {
+                        node.warn(&format!(
+                            "LOS sample refused ({}); {} so far",
+                            why.as_str(),
+                            guard.refused()
+                        ));
+                    }
+                    continue;
+                }
             }
             if let Some(l) = last_stamp {
                 let dt_s = (t - l) as f64 * 1e-9;
                 // Real-time stamps jitter by a period or two; a gap is a stream that stopped.
                 if dt_s > node.param_f64("gap_periods") / rate_hz {
                     gaps += 1;
+                    note_gap(&mut gap_list, "los", t, dt_s);
                     if gaps.is_power_of_two() {
                         node.warn(&format!(
                             "gap of {:.1} ms in the LOS stream before t = {:.3} s ({gaps} gaps so far)",
@@ -250,7 +335,7 @@ fn run() -> Result<(), NodeError> {
                     &window,
                     &since_start,
                     gaps,
-                    rejected,
+                    guard.refused(),
                     rate_hz,
                     &stats_pub,
                     &psd_pub,
@@ -276,7 +361,9 @@ fn run() -> Result<(), NodeError> {
         jitter_highpass_hz: node.param_f64("jitter_highpass_hz"),
         duration_s: series[0].len() as f64 / rate_hz,
         gaps,
-        rejected,
+        command_gaps,
+        rejected: guard.refused(),
+        gap_list,
         axes: AXES
             .iter()
             .zip(&series)

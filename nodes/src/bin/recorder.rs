@@ -1,26 +1,32 @@
 //! Records topics of the suite to a rosbag2-compatible MCAP (zstd chunks, `metadata.yaml` beside
 //! it): `ros2 bag info/play`, Foxglove and the Python bag readers open it. SIGINT/SIGTERM
-//! finish the file; until then it is `<path>.partial`.
+//! finish the file; until then it is `<path>.partial`. With `max_bag_size_bytes` or
+//! `max_bag_duration_s` the bag is split like `ros2 bag record --max-bag-size/--max-bag-duration`.
+//! A full disk ends the recording with one error line; the file is closed at its last complete
+//! chunk and stays readable.
 //!
 //! Messages are taken typed and re-encoded: our CDR is byte-identical to ROS's (tested against
-//! rclpy), and every recorded type is checked on the way in.
+//! rclpy), and every recorded type is checked on the way in. Every sample's DDS sequence number
+//! is checked per publisher, so a lost sample shows as a gap in the counts it reports (and in
+//! the `stats_path` JSON, with its peak memory).
 
+use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use eots_io::{BagWriter, BagWriterOptions, OfferedQos, TopicId};
+use eots_io::{BagWriter, BagWriterOptions, OfferedQos, SplitPolicy, TopicId};
 use eots_msgs::RosMessage;
 use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::params::{self, ParamSpec};
-use eots_nodes::runtime::{NodeError, RosNode, run_node};
+use eots_nodes::runtime::{NodeError, RosNode, peak_rss_kib, run_node, write_stats};
 use eots_nodes::sim_time::wall_ns;
 use eots_nodes::topics;
 use eots_nodes::wait::Waiter;
-use ros2_client::ParameterValue;
+use ros2_client::{Gid, MessageInfo, ParameterValue};
 
 const NAME: &str = "recorder";
 
@@ -36,17 +42,35 @@ const SUITE: [(&str, &str); 8] = [
     (topics::CLOCK, Clock::TYPE_NAME),
 ];
 
+/// rosbag2's smallest `--max-bag-size`.
+const MIN_SPLIT_BYTES: i64 = 86_016;
+
 fn specs() -> Vec<ParamSpec> {
     vec![
         params::string(
             "path",
             "bags/recording.mcap",
-            "MCAP file to write (its folder gets metadata.yaml)",
+            "MCAP file to write (its folder gets metadata.yaml); split bags number it name_0.mcap, name_1.mcap, ...",
         ),
         params::strings(
             "topics",
             &[],
             "topics to record, NAME or NAME:pkg/msg/Type (empty: the suite's loop topics)",
+        ),
+        params::integer(
+            "max_bag_size_bytes",
+            0,
+            "start a new file once one holds this many bytes (0: no size split; else at least 86016, as rosbag2)",
+        ),
+        params::double(
+            "max_bag_duration_s",
+            0.0,
+            "start a new file once one spans this many seconds (0: no duration split; else at least 1)",
+        ),
+        params::string(
+            "stats_path",
+            "",
+            "JSON file written at exit: per-topic counts and DDS sequence gaps, files, peak RSS",
         ),
     ]
 }
@@ -56,12 +80,47 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         ("path", ParameterValue::String(p)) if !p.ends_with(".mcap") => {
             Err(format!("path must end in .mcap, got {p:?}"))
         }
+        ("max_bag_size_bytes", ParameterValue::Integer(n)) if *n != 0 && *n < MIN_SPLIT_BYTES => {
+            Err(format!(
+                "max_bag_size_bytes must be 0 (no split) or at least {MIN_SPLIT_BYTES}, got {n}"
+            ))
+        }
+        ("max_bag_duration_s", ParameterValue::Double(s)) if !(*s == 0.0 || *s >= 1.0) => Err(
+            format!("max_bag_duration_s must be 0 (no split) or at least 1 s, got {s}"),
+        ),
         _ => Ok(()),
     }
 }
 
+/// What one topic received, and what the DDS sequence numbers say it missed.
+#[derive(Debug, Default, serde::Serialize)]
+struct TopicTally {
+    name: String,
+    #[serde(rename = "type")]
+    type_name: String,
+    received: u64,
+    /// Samples a publisher sent between two we received: lost on the way, or overwritten
+    /// in a history too small.
+    dds_sequence_gaps: u64,
+    publishers: usize,
+    #[serde(skip)]
+    last_sequence: HashMap<Gid, i64>,
+}
+
+impl TopicTally {
+    fn note(&mut self, info: &MessageInfo) {
+        self.received += 1;
+        let seq = info.sequence_number();
+        match self.last_sequence.insert(info.publisher_gid(), seq) {
+            Some(last) if seq > last + 1 => self.dds_sequence_gaps += (seq - last - 1) as u64,
+            Some(_) => {}
+            None => self.publishers = self.last_sequence.len(),
+        }
+    }
+}
+
 /// One recorded topic: drains its subscription into the bag.
-type Drain = Box<dyn FnMut(&mut BagWriter) -> Result<u64, NodeError>>;
+type Drain = Box<dyn FnMut(&mut BagWriter, &mut TopicTally) -> Result<(), NodeError>>;
 
 fn recorder_for<M: RosMessage + 'static>(
     node: &mut RosNode,
@@ -72,15 +131,40 @@ fn recorder_for<M: RosMessage + 'static>(
     let mut sub = node.subscription::<M>(name, M::TYPE_NAME, topics::reliable_reader(10_000))?;
     waiter.watch(&mut sub)?;
     let id: TopicId = bag.add_topic::<M>(&node.resolve(name), OfferedQos::reliable(100))?;
-    Ok(Box::new(move |bag: &mut BagWriter| {
-        let mut n = 0;
-        while let Ok(Some((msg, _))) = sub.take() {
-            let t = wall_ns();
-            bag.write(id, t, t, &msg)?;
-            n += 1;
-        }
-        Ok(n)
-    }))
+    Ok(Box::new(
+        move |bag: &mut BagWriter, tally: &mut TopicTally| {
+            loop {
+                match sub.take() {
+                    Ok(Some((msg, info))) => {
+                        let log_ns = wall_ns();
+                        // rosbag2 records the publisher's send time as publish time.
+                        let publish_ns = info
+                            .source_timestamp()
+                            .map(|t| t.to_nanos())
+                            .filter(|t| *t >= 0)
+                            .unwrap_or(log_ns);
+                        tally.note(&info);
+                        bag.write(id, log_ns, publish_ns, &msg)?;
+                    }
+                    Ok(None) => return Ok(()),
+                    Err(e) => {
+                        return Err(NodeError(format!("cannot take a sample: {e:?}")));
+                    }
+                }
+            }
+        },
+    ))
+}
+
+#[derive(serde::Serialize)]
+struct RecorderStats<'a> {
+    topics: &'a [TopicTally],
+    message_count: u64,
+    files: Vec<String>,
+    bytes: u64,
+    wall_s: f64,
+    peak_rss_kib: Option<u64>,
+    error: Option<String>,
 }
 
 fn main() {
@@ -88,6 +172,9 @@ fn main() {
 }
 
 fn run() -> Result<(), NodeError> {
+    // A file-size limit must fail the write (and seal the bag), not kill the process.
+    // SAFETY: ignoring a signal has no preconditions.
+    unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
     let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
     let path = node.param_string("path");
     let mut wanted = node.param_strings("topics");
@@ -98,15 +185,21 @@ fn run() -> Result<(), NodeError> {
     if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| NodeError(format!("{}: {e}", dir.display())))?;
     }
+    let max_bytes = node.param_i64("max_bag_size_bytes");
+    let max_s = node.param_f64("max_bag_duration_s");
     let mut bag = BagWriter::create(
         file,
         BagWriterOptions {
             rosbag2_metadata_dir: file.parent().map(Path::to_path_buf),
+            split: SplitPolicy {
+                max_file_bytes: (max_bytes > 0).then_some(max_bytes as u64),
+                max_file_duration_ns: (max_s > 0.0).then_some((max_s * 1e9) as i64),
+            },
             ..Default::default()
         },
     )?;
     let mut waiter = Waiter::new()?;
-    let mut drains: Vec<(String, Drain, u64)> = Vec::new();
+    let mut drains: Vec<(Drain, TopicTally)> = Vec::new();
     for entry in &wanted {
         let (name, type_name) = match entry.split_once(':') {
             Some((n, t)) => (n.to_string(), t.to_string()),
@@ -145,44 +238,88 @@ fn run() -> Result<(), NodeError> {
                 )));
             }
         };
-        drains.push((node.resolve(&name), drain, 0));
+        let tally = TopicTally {
+            name: node.resolve(&name),
+            type_name,
+            ..Default::default()
+        };
+        drains.push((drain, tally));
     }
     node.info(&format!("recording {} topics to {path}", drains.len()));
+    let started = Instant::now();
     let mut failed = None;
     while node.running() && failed.is_none() {
         waiter.wait(Duration::from_millis(50));
-        for (name, drain, count) in drains.iter_mut() {
-            match drain(&mut bag) {
-                Ok(n) => *count += n,
-                Err(e) => {
-                    failed = Some(format!("{name}: {}", e.0));
-                    break;
-                }
+        for (drain, tally) in drains.iter_mut() {
+            if let Err(e) = drain(&mut bag, tally) {
+                failed = Some(format!("{}: {}", tally.name, e.0));
+                break;
             }
         }
     }
     // Whatever arrived while stopping is still written, then the file is completed.
     if failed.is_none() {
         std::thread::sleep(Duration::from_millis(100));
-        for (_, drain, count) in drains.iter_mut() {
-            if let Ok(n) = drain(&mut bag) {
-                *count += n;
+        for (drain, tally) in drains.iter_mut() {
+            if let Err(e) = drain(&mut bag, tally) {
+                failed = Some(format!("{}: {}", tally.name, e.0));
+                break;
             }
         }
     }
-    let summary = bag.finish()?;
-    let counts: Vec<String> = drains.iter().map(|(n, _, c)| format!("{n} {c}")).collect();
-    node.info(&format!(
-        "wrote {} ({} messages, {} bytes): {}",
-        path,
-        summary.message_count,
-        summary.bytes,
-        counts.join(", ")
-    ));
-    match failed {
-        Some(e) => Err(NodeError(format!(
-            "recording stopped: {e}; the file holds everything before"
-        ))),
+    let finished = bag.finish();
+    let tallies: Vec<TopicTally> = drains.into_iter().map(|(_, t)| t).collect();
+    let gaps: u64 = tallies.iter().map(|t| t.dds_sequence_gaps).sum();
+    // A failed write is reported by `finish`, which says what the file kept.
+    let error = match (&finished, failed) {
+        (Err(e), _) => Some(e.to_string()),
+        (Ok(_), Some(e)) => Some(e),
+        (Ok(_), None) => None,
+    };
+    let counts: Vec<String> = tallies
+        .iter()
+        .map(|t| format!("{} {} ({} gaps)", t.name, t.received, t.dds_sequence_gaps))
+        .collect();
+    let stats = RecorderStats {
+        topics: &tallies,
+        message_count: finished.as_ref().map_or(0, |s| s.message_count),
+        files: finished.as_ref().map_or_else(
+            |_| Vec::new(),
+            |s| {
+                s.files
+                    .iter()
+                    .map(|f| f.path.display().to_string())
+                    .collect()
+            },
+        ),
+        bytes: finished.as_ref().map_or(0, |s| s.bytes),
+        wall_s: started.elapsed().as_secs_f64(),
+        peak_rss_kib: peak_rss_kib(),
+        error: error.clone(),
+    };
+    if let Ok(summary) = &finished {
+        node.info(&format!(
+            "wrote {} in {} file(s) ({} messages, {} bytes, peak RSS {} KiB): {}",
+            path,
+            summary.files.len(),
+            summary.message_count,
+            summary.bytes,
+            stats.peak_rss_kib.unwrap_or(0),
+            counts.join(", ")
+        ));
+    }
+    if gaps > 0 {
+        node.warn(&format!(
+            "{gaps} samples never arrived (DDS sequence gaps): {}",
+            counts.join(", ")
+        ));
+    }
+    let stats_path = node.param_string("stats_path");
+    if !stats_path.is_empty() {
+        write_stats(&stats_path, &stats)?;
+    }
+    match error {
+        Some(e) => Err(NodeError(format!("recording stopped: {e}"))),
         None => Ok(()),
     }
 }

@@ -11,6 +11,7 @@ use eots_core::rate_loop::DiscreteRateController;
 use eots_core::simulate::loop_is_stable;
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::wait::Waiter;
@@ -79,6 +80,17 @@ fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
             false,
             "track gimbal/rate_command instead of zero rate",
         ),
+        params::double(
+            "max_rate_command_rad_s",
+            1.0,
+            "refuse rate commands beyond this, rad/s (a stray publisher cannot slew the gimbal faster)",
+        ),
+        params::double(
+            "gyro_range_rad_s",
+            34.9,
+            "refuse gyro samples beyond this, rad/s (the gyro's full scale: 2000 deg/s)",
+        ),
+        input_guard::max_jump_param(),
     ];
     for axis in GimbalAxis::ALL {
         let a = cfg.axis(axis);
@@ -130,6 +142,10 @@ fn apply_field(
     let Some((axis_name, field)) = name.split_once('.') else {
         return match name {
             "stale_timeout_s" => params::check_range(name, value, 1e-3, 10.0).map(|_| (cfg, None)),
+            "max_rate_command_rad_s" | "gyro_range_rad_s" => {
+                params::check_range(name, value, 1e-3, 1e3).map(|_| (cfg, None))
+            }
+            "max_stamp_jump_s" => params::check_range(name, value, 1e-3, 1e6).map(|_| (cfg, None)),
             _ => Ok((cfg, None)),
         };
     };
@@ -227,9 +243,9 @@ fn run() -> Result<(), NodeError> {
 
     let mut target = [0.0f64; 2];
     let mut last_gyro = Instant::now();
-    let mut last_stamp_ns: Option<i64> = None;
+    let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
     let mut stale = false;
-    let mut rejected = 0u64;
+    let mut commands_refused = 0u64;
     let mut updates = 0u64;
     let stale_timeout =
         |node: &RosNode| Duration::from_secs_f64(node.param_f64("stale_timeout_s").max(1e-3));
@@ -255,12 +271,18 @@ fn run() -> Result<(), NodeError> {
             }
         }
         if node.param_bool("follow_rate_command") {
+            let max_rate = node.param_f64("max_rate_command_rad_s");
             while let Ok(Some((cmd, _))) = rate_cmd.take() {
-                if cmd.data.len() == 2 && cmd.data.iter().all(|v| v.is_finite()) {
-                    target = [cmd.data[0], cmd.data[1]];
-                } else {
-                    rejected += 1;
-                    node.warn("rate command refused: it must be [pan, tilt], finite, rad/s");
+                match check_rate_command(&cmd.data, max_rate) {
+                    Ok(t) => target = t,
+                    Err(e) => {
+                        commands_refused += 1;
+                        if commands_refused.is_power_of_two() {
+                            node.warn(&format!(
+                                "rate command refused: {e} ({commands_refused} so far)"
+                            ));
+                        }
+                    }
                 }
             }
         } else {
@@ -279,17 +301,25 @@ fn run() -> Result<(), NodeError> {
             let stamp = sample.header.stamp.to_nanos();
             let w = &sample.angular_velocity;
             let measured = [w.z, w.y]; // pan about z, tilt about y
-            if !measured.iter().all(|v| v.is_finite()) || last_stamp_ns.is_some_and(|t| stamp <= t)
-            {
-                rejected += 1;
-                if rejected.is_power_of_two() {
-                    node.warn(&format!(
-                        "gyro sample refused (NaN/Inf or stamp not increasing); {rejected} so far"
-                    ));
+            guard.set_max_jump(node.param_f64("max_stamp_jump_s"));
+            guard.set_max_abs(node.param_f64("gyro_range_rad_s"));
+            match guard.check(stamp, &measured) {
+                Verdict::Accept => {}
+                Verdict::Resynced => node.warn(&format!(
+                    "gyro stamps moved to a new timeline at {:.3} s: followed",
+                    stamp as f64 * 1e-9
+                )),
+                Verdict::Refuse(why) => {
+                    if guard.should_warn() {
+                        node.warn(&format!(
+                            "gyro sample refused ({}); {} so far",
+                            why.as_str(),
+                            guard.refused()
+                        ));
+                    }
+                    continue;
                 }
-                continue;
             }
-            last_stamp_ns = Some(stamp);
             last_gyro = Instant::now();
             if stale {
                 stale = false;
@@ -318,14 +348,51 @@ fn run() -> Result<(), NodeError> {
         }
     }
     node.info(&format!(
-        "stopped after {updates} updates, {rejected} refused inputs"
+        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands",
+        guard.refused()
     ));
     Ok(())
+}
+
+/// A rate command `[pan, tilt]` rad/s, finite and within `max_rad_s` on each axis.
+fn check_rate_command(data: &[f64], max_rad_s: f64) -> Result<[f64; 2], String> {
+    let [pan, tilt] = data else {
+        return Err(format!(
+            "it must be [pan, tilt] rad/s, got {} values",
+            data.len()
+        ));
+    };
+    for v in [pan, tilt] {
+        if !v.is_finite() || v.abs() > max_rad_s {
+            return Err(format!(
+                "{v} rad/s is not finite or beyond max_rate_command_rad_s = {max_rad_s}"
+            ));
+        }
+    }
+    Ok([*pan, *tilt])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rate_commands_beyond_the_limit_or_shape_are_refused() {
+        assert_eq!(check_rate_command(&[0.5, -1.0], 1.0), Ok([0.5, -1.0]));
+        assert!(
+            check_rate_command(&[1.01, 0.0], 1.0)
+                .unwrap_err()
+                .contains("beyond")
+        );
+        assert!(check_rate_command(&[0.0, f64::NAN], 1.0).is_err());
+        assert!(check_rate_command(&[0.0, -f64::INFINITY], 1e3).is_err());
+        assert!(
+            check_rate_command(&[0.1], 1.0)
+                .unwrap_err()
+                .contains("[pan, tilt]")
+        );
+        assert!(check_rate_command(&[0.1, 0.1, 0.1], 1.0).is_err());
+    }
 
     fn paper() -> GimbalConfig {
         config::load("").unwrap().config

@@ -53,3 +53,22 @@ pub fn loop_reader<M: serde::de::DeserializeOwned + 'static>(
     );
     node.create_subscription::<M>(&t, None).unwrap()
 }
+
+/// Runs `node`'s spinner on a thread of its own: what keeps its view of the graph (matched
+/// subscriptions, `get_subscription_count`) up to date.
+pub fn spin(node: &mut Node) {
+    let spinner = node.spinner().unwrap();
+    std::thread::spawn(move || futures::executor::block_on(spinner.spin()));
+}
+
+/// A child process killed when dropped: a failing test leaves no node running.
+pub struct KillOnDrop(pub std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
