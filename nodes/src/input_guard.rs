@@ -90,6 +90,32 @@ impl StampGuard {
         self.max_abs = max_abs;
     }
 
+    /// [`check`](Self::check), with the log line a node gives: the stream followed to a new
+    /// timeline, or the refusal (throttled). `what` names the stream, e.g. `gyro sample`.
+    pub fn admit(
+        &mut self,
+        node: &crate::runtime::RosNode,
+        what: &str,
+        stamp_ns: i64,
+        values: &[f64],
+    ) -> Verdict {
+        let verdict = self.check(stamp_ns, values);
+        match verdict {
+            Verdict::Accept => {}
+            Verdict::Resynced => node.warn(&format!(
+                "{what} stamps moved to a new timeline at {:.3} s: followed",
+                stamp_ns as f64 * 1e-9
+            )),
+            Verdict::Refuse(why) if self.should_warn() => node.warn(&format!(
+                "{what} refused ({}); {} so far",
+                why.as_str(),
+                self.refused
+            )),
+            Verdict::Refuse(_) => {}
+        }
+        verdict
+    }
+
     pub fn check(&mut self, stamp_ns: i64, values: &[f64]) -> Verdict {
         let verdict = self.judge(stamp_ns, values);
         if let Verdict::Refuse(_) = verdict {

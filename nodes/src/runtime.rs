@@ -432,9 +432,14 @@ fn print_help(name: &str, specs: &[ParamSpec]) {
 }
 
 /// Writes a node's end-of-run figures as pretty JSON to `path` (what `stats_path` names).
+/// Atomically (beside it, then renamed), so a reader never sees half a file and a node killed
+/// while writing leaves the previous version.
 pub fn write_stats(path: &str, stats: &impl serde::Serialize) -> Result<(), NodeError> {
     let text = serde_json::to_string_pretty(stats).map_err(|e| NodeError(e.to_string()))?;
-    std::fs::write(path, text + "\n").map_err(|e| NodeError(format!("{path}: {e}")))
+    let partial = format!("{path}.partial");
+    std::fs::write(&partial, text + "\n")
+        .and_then(|()| std::fs::rename(&partial, path))
+        .map_err(|e| NodeError(format!("{path}: {e}")))
 }
 
 /// The most memory this process has held resident so far, KiB (`getrusage`'s `ru_maxrss`).

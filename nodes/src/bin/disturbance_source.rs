@@ -417,22 +417,8 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     let mut relayed = 0u64;
     let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
     let mut forward = |node: &RosNode, stamp: i64, xyz: [f64; 3], relayed: &mut u64| {
-        match guard.check(stamp, &xyz) {
-            Verdict::Accept => {}
-            Verdict::Resynced => node.warn(&format!(
-                "input stamps moved to a new timeline at {:.3} s: followed",
-                stamp as f64 * 1e-9
-            )),
-            Verdict::Refuse(why) => {
-                if guard.should_warn() {
-                    node.warn(&format!(
-                        "input refused ({}); {} so far",
-                        why.as_str(),
-                        guard.refused()
-                    ));
-                }
-                return;
-            }
+        if let Verdict::Refuse(_) = guard.admit(node, "input sample", stamp, &xyz) {
+            return;
         }
         let _ = out.publish(Imu::angular_rate_only(header(stamp, &frame), xyz));
         *relayed += 1;

@@ -628,6 +628,7 @@ fn run_realtime(
         // An answer that never came must not shift the matching of later ones.
         inbox.sent.clear();
         let watchdog = Duration::from_secs_f64(node.param_f64("watchdog_timeout_s"));
+        let outages_before = (stats.outages.len(), commands.open, disturbance.open);
         let silent = commands.silent(watchdog, &mut stats.outages, node, "torque set to zero");
         let applied = if silent { [0.0; 2] } else { inbox.command };
         // A dead source must not leave the base turning at its last rate for ever.
@@ -638,6 +639,15 @@ fn run_realtime(
             "base rate taken as zero",
         ) {
             base_latest = [0.0; 2];
+        }
+        // An outage is written down at once: a plant killed later must not take it along.
+        if outages_before != (stats.outages.len(), commands.open, disturbance.open) {
+            let path = node.param_string("stats_path");
+            if !path.is_empty()
+                && let Err(e) = write_stats(&path, &stats)
+            {
+                node.warn(&e.0);
+            }
         }
         let t_ns = wall_ns();
         let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];

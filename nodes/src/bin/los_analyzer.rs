@@ -271,25 +271,10 @@ fn run() -> Result<(), NodeError> {
             }
         }
         for (t, mut v) in samples {
-            match guard.check(t, &v) {
+            match guard.admit(&node, "LOS sample", t, &v) {
                 Verdict::Accept => {}
-                Verdict::Resynced => {
-                    node.warn(&format!(
-                        "LOS stamps moved to a new timeline at {:.3} s: followed",
-                        t as f64 * 1e-9
-                    ));
-                    last_stamp = None; // no gap across timelines
-                }
-                Verdict::Refuse(why) => {
-                    if guard.should_warn() {
-                        node.warn(&format!(
-                            "LOS sample refused ({}); {} so far",
-                            why.as_str(),
-                            guard.refused()
-                        ));
-                    }
-                    continue;
-                }
+                Verdict::Resynced => last_stamp = None, // no gap across timelines
+                Verdict::Refuse(_) => continue,
             }
             if let Some(l) = last_stamp {
                 let dt_s = (t - l) as f64 * 1e-9;

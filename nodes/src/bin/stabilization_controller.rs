@@ -303,22 +303,8 @@ fn run() -> Result<(), NodeError> {
             let measured = [w.z, w.y]; // pan about z, tilt about y
             guard.set_max_jump(node.param_f64("max_stamp_jump_s"));
             guard.set_max_abs(node.param_f64("gyro_range_rad_s"));
-            match guard.check(stamp, &measured) {
-                Verdict::Accept => {}
-                Verdict::Resynced => node.warn(&format!(
-                    "gyro stamps moved to a new timeline at {:.3} s: followed",
-                    stamp as f64 * 1e-9
-                )),
-                Verdict::Refuse(why) => {
-                    if guard.should_warn() {
-                        node.warn(&format!(
-                            "gyro sample refused ({}); {} so far",
-                            why.as_str(),
-                            guard.refused()
-                        ));
-                    }
-                    continue;
-                }
+            if let Verdict::Refuse(_) = guard.admit(&node, "gyro sample", stamp, &measured) {
+                continue;
             }
             last_gyro = Instant::now();
             if stale {
