@@ -73,6 +73,11 @@ fn messages_of(files: &[PathBuf]) -> Vec<(String, u32, Vec<u8>)> {
     all
 }
 
+/// The storage files of a finished bag, in order.
+fn file_paths(summary: &eots_io::BagSummary) -> Vec<PathBuf> {
+    summary.files.iter().map(|f| f.path.clone()).collect()
+}
+
 /// The Imu indices found, in order.
 fn imu_indices(messages: &[(String, u32, Vec<u8>)]) -> Vec<u64> {
     messages
@@ -208,13 +213,7 @@ fn duration_split_makes_numbered_complete_files_listed_in_order() {
     );
 
     // Nothing lost, nothing repeated, sequence numbers running on across files.
-    let messages = messages_of(
-        &summary
-            .files
-            .iter()
-            .map(|f| f.path.clone())
-            .collect::<Vec<_>>(),
-    );
+    let messages = messages_of(&file_paths(&summary));
     assert_eq!(imu_indices(&messages), (0..10_000).collect::<Vec<_>>());
     let imu_seq: Vec<u32> = messages
         .iter()
@@ -263,13 +262,7 @@ fn size_split_keeps_files_near_the_limit() {
         meta.files.iter().map(|f| f.message_count).sum::<u64>(),
         20_200
     );
-    let messages = messages_of(
-        &summary
-            .files
-            .iter()
-            .map(|f| f.path.clone())
-            .collect::<Vec<_>>(),
-    );
+    let messages = messages_of(&file_paths(&summary));
     assert_eq!(imu_indices(&messages), (0..20_000).collect::<Vec<_>>());
 }
 
