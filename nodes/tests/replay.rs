@@ -1,5 +1,6 @@
 //! Bag replay: every sample of the log comes out, in order, with its values, at the recorded
-//! pace times the rate factor. Opens DDS: runs only inside tests/run's network namespace.
+//! pace times the rate factor; a start offset, a loop, `/clock` and a topic remap do what they
+//! say. Opens DDS: runs only inside tests/run's network namespace.
 
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -7,6 +8,7 @@ use std::time::{Duration, Instant};
 mod common;
 
 use eots_io::ImuMcapWriter;
+use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::Imu;
 use eots_nodes::topics;
 
@@ -67,5 +69,78 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
     assert!(
         (span_ns - expect_ns).abs() < expect_ns / 20,
         "span {span_ns} ns, expected {expect_ns}"
+    );
+
+    // From 1 s into the log, looped, with /clock, on a remapped topic.
+    let remapped: ros2_client::Subscription<Imu> =
+        common::loop_reader(&mut node, "/flight/imu", "sensor_msgs", "Imu");
+    let clock_topic = common::topic(
+        &node,
+        "/clock",
+        "rosgraph_msgs",
+        "Clock",
+        &topics::reliable_reader(10_000),
+    );
+    let clock = node
+        .create_subscription::<Clock>(&clock_topic, None)
+        .unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
+        .args(["--ros-args", "-p", "mode:=replay", "-p", "rate_factor:=4.0"])
+        .arg("-p")
+        .arg(format!("bag:={}", bag.display()))
+        .args(["-p", "start_offset_s:=1.0", "-p", "loop:=true"])
+        .args([
+            "-p",
+            "publish_clock:=true",
+            "-r",
+            "disturbance/imu:=/flight/imu",
+        ])
+        .spawn()
+        .unwrap();
+    let mut child = common::KillOnDrop(child);
+    let per_pass = n - 200;
+    let mut values: Vec<[f64; 3]> = Vec::new();
+    let mut clocks: Vec<i64> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(20);
+    while values.len() < 2 * per_pass + 10 && Instant::now() < until {
+        let mut idle = true;
+        if let Ok(Some((imu, _))) = remapped.take() {
+            let w = imu.angular_velocity;
+            values.push([w.x, w.y, w.z]);
+            idle = false;
+        }
+        if let Ok(Some((c, _))) = clock.take() {
+            clocks.push(c.clock.to_nanos());
+            idle = false;
+        }
+        if idle {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    let _ = Command::new("kill")
+        .args(["-INT", &child.0.id().to_string()])
+        .status();
+    let _ = child.0.wait();
+    assert!(
+        values.len() >= 2 * per_pass + 10,
+        "{} samples looped",
+        values.len()
+    );
+    for (k, v) in values.iter().enumerate() {
+        assert_eq!(
+            *v,
+            value(200 + k % per_pass),
+            "sample {k}: from 1 s in, round again"
+        );
+    }
+    let t200 = 1_000_000_000_000 + 200 * 5_000_000;
+    assert_eq!(
+        clocks.first(),
+        Some(&t200),
+        "/clock starts at the log time 1 s in"
+    );
+    assert!(
+        clocks.windows(2).filter(|w| w[1] < w[0]).count() >= 1,
+        "/clock restarts with the loop"
     );
 }
