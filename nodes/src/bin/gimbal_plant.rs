@@ -18,6 +18,7 @@ use eots_msgs::eots_msgs::LosError;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node, write_stats};
 use eots_nodes::sim_time::{header, wall_ns};
@@ -64,6 +65,7 @@ fn specs() -> Vec<ParamSpec> {
             "",
             "write the loop timing figures as JSON here (real time: latency, missed cycles; lockstep: steps/s)",
         ),
+        input_guard::max_jump_param(),
     ]
 }
 
@@ -72,6 +74,7 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         "duration_s" => params::check_range(name, value, 0.0, 1e7).map(|_| ()),
         "watchdog_timeout_s" => params::check_range(name, value, 1e-3, 60.0).map(|_| ()),
         "lockstep_timeout_s" => params::check_range(name, value, 0.1, 3600.0).map(|_| ()),
+        "max_stamp_jump_s" => params::check_range(name, value, 1e-3, 1e6).map(|_| ()),
         _ => Ok(()),
     }
 }
@@ -608,6 +611,7 @@ fn run_realtime(
     let mut stats = RealtimeStats::default();
     let mut commands = StreamWatch::new("effort command");
     let mut disturbance = StreamWatch::new("disturbance sample");
+    let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
     let mut next = Instant::now();
     let mut k = 0u64;
     while node.running() && (periods == 0 || k < periods) {
@@ -615,7 +619,11 @@ fn run_realtime(
             let w = &imu.angular_velocity;
             let b = [w.x, w.y, w.z];
             let v = [b[body[0]], b[body[1]]];
-            if v.iter().all(|x| x.is_finite()) {
+            let stamp = imu.header.stamp.to_nanos();
+            if !matches!(
+                guard.admit(node, "disturbance sample", stamp, &v),
+                Verdict::Refuse(_)
+            ) {
                 base_latest = v;
                 disturbance.last_at = Some(Instant::now());
             }
