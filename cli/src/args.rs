@@ -46,10 +46,10 @@ pub struct InputArgs {
     #[arg(long = "to", value_name = "S")]
     pub to_s: Option<f64>,
     /// An interval longer than this many sample periods is a time jump and is refused.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = finite_at_least_one)]
     pub max_gap_periods: f64,
     /// Relative timing jitter above which the log is resampled linearly to its median rate.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, value_parser = finite_non_negative)]
     pub jitter_tolerance: f64,
 }
 
@@ -61,6 +61,7 @@ impl InputArgs {
                 UlogTopicArg::SensorCombined => UlogTopic::SensorCombined,
                 UlogTopicArg::VehicleAngularVelocity => UlogTopic::VehicleAngularVelocity,
             },
+            keep_messages: false,
             stamp: match self.stamp {
                 StampArg::Header => StampSource::Header,
                 StampArg::Log => StampSource::Log,
@@ -207,5 +208,34 @@ pub fn defaults<T: clap::Args + clap::FromArgMatches>() -> T {
     match T::from_arg_matches(&matches) {
         Ok(t) => t,
         Err(e) => unreachable!("argument group without required arguments: {e}"),
+    }
+}
+
+/// A number clap takes for a limit that NaN or infinity would switch off.
+fn finite_number(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} would switch the check off; give a finite number"
+        ))
+    }
+}
+
+fn finite_at_least_one(text: &str) -> Result<f64, String> {
+    match finite_number(text)? {
+        v if v >= 1.0 => Ok(v),
+        v => Err(format!("{v} is below 1 sample period")),
+    }
+}
+
+fn finite_non_negative(text: &str) -> Result<f64, String> {
+    match finite_number(text)? {
+        v if v >= 0.0 => Ok(v),
+        v => Err(format!("{v} is negative")),
     }
 }

@@ -39,6 +39,11 @@ pub struct LaunchArgs {
     /// Print one JSON object on stdout instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Only validate: the launch config, the gimbal config and profile it names, and the node
+    /// executables; print `OK …` and exit 0, or one error line and exit 2. Starts no node and
+    /// opens no DDS (values under a node's `parameters` are checked by the node itself).
+    #[arg(long)]
+    pub check: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -137,8 +142,21 @@ impl LaunchConfig {
         if cfg.format != "eots-launch/1" {
             bail!("{name}: format is {:?}, expected eots-launch/1", cfg.format);
         }
-        if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
-            bail!("{name}: duration_s must be > 0 s (got {})", cfg.duration_s);
+        if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0 && cfg.duration_s <= MAX_DURATION_S)
+        {
+            bail!(
+                "{name}: duration_s must be in (0, {MAX_DURATION_S:e}] s (got {})",
+                cfg.duration_s
+            );
+        }
+        // Applied with Duration::from_secs_f64 at shutdown, which panics on a negative, NaN or
+        // overflowing value: refuse it before any node starts.
+        if !(cfg.shutdown_timeout_s.is_finite() && (0.0..=3600.0).contains(&cfg.shutdown_timeout_s))
+        {
+            bail!(
+                "{name}: shutdown_timeout_s must be in [0, 3600] s (got {})",
+                cfg.shutdown_timeout_s
+            );
         }
         if cfg.domain_id.is_some_and(|d| d > 232) {
             bail!("{name}: domain_id must be 0..232");
@@ -190,6 +208,154 @@ struct Incident {
     node: String,
     what: String,
 }
+
+/// Longest run, s: what the plant accepts as its `duration_s` (about 116 days).
+const MAX_DURATION_S: f64 = 1e7;
+
+fn unix_s() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// Where node `name` of the run writes its `stats_path` JSON.
+fn stats_path(run_dir: &Path, name: &str) -> String {
+    run_dir
+        .join(format!("{name}.stats.json"))
+        .display()
+        .to_string()
+}
+
+/// The incidents in the stats JSON of node `p` (plant, recorder), if it wrote one; the file is
+/// then kept as `NAME.stats.N.json`, N counting the node's instances from 0.
+fn harvest_stats(run_dir: &Path, p: &Proc, t0_unix_s: f64) -> Vec<Incident> {
+    if !matches!(p.entry.executable.as_str(), "gimbal_plant" | "recorder") {
+        return Vec::new();
+    }
+    let path = PathBuf::from(stats_path(run_dir, &p.name));
+    let stats = read_json(&path);
+    let kept = run_dir.join(format!("{}.stats.{}.json", p.name, p.restarts));
+    let _ = std::fs::rename(&path, kept);
+    node_incidents(&p.name, stats.as_ref(), t0_unix_s)
+}
+
+fn read_json(path: &Path) -> Option<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+}
+
+/// An exit as a person reads it: the code, or the signal that ended the process.
+fn describe_exit(status: std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exited with code {code}"),
+        (None, Some(sig)) => format!("killed by signal {sig}"),
+        (None, None) => "ended".to_string(),
+    }
+}
+
+/// The faults a plant or recorder noted in its stats JSON: input outages (the watchdog acting)
+/// and samples lost on the way (DDS sequence gaps).
+fn node_incidents(node: &str, stats: Option<&serde_json::Value>, t0_unix_s: f64) -> Vec<Incident> {
+    let Some(stats) = stats else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for o in stats["outages"].as_array().into_iter().flatten() {
+        let lasted = match o["lasted_s"].as_f64() {
+            Some(s) => format!("back after {s:.2} s"),
+            None => "not back before the end".to_string(),
+        };
+        out.push(Incident {
+            t_s: o["at_unix_s"].as_f64().unwrap_or(t0_unix_s) - t0_unix_s,
+            node: node.to_string(),
+            what: format!(
+                "watchdog: no {} for {:.1} ms, {} ({lasted})",
+                o["stream"].as_str().unwrap_or("input"),
+                o["silent_ms"].as_f64().unwrap_or(f64::NAN),
+                if o["stream"] == "effort command" {
+                    "torque set to zero"
+                } else {
+                    "base rate taken as zero"
+                }
+            ),
+        });
+    }
+    for t in stats["topics"].as_array().into_iter().flatten() {
+        let gaps = t["dds_sequence_gaps"].as_u64().unwrap_or(0);
+        if gaps > 0 {
+            out.push(Incident {
+                t_s: stats["wall_s"].as_f64().unwrap_or(0.0),
+                node: node.to_string(),
+                what: format!(
+                    "{gaps} samples of {} never arrived (DDS sequence gaps)",
+                    t["name"].as_str().unwrap_or("?")
+                ),
+            });
+        }
+    }
+    out
+}
+
+/// The gaps the analyzer listed: its input stream stopping, or the effort commands (the loop
+/// open). Real-time stamps are wall clock; lockstep stamps are simulated seconds.
+fn analyzer_incidents(
+    node: &str,
+    summary: &serde_json::Value,
+    lockstep: bool,
+    t0_unix_s: f64,
+) -> Vec<Incident> {
+    let gaps: Vec<&serde_json::Value> = summary["gap_list"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .collect();
+    // A real-time stream hiccups by a few periods on a busy machine: those are counted in
+    // one line; a gap as long as the plant's watchdog is an incident of its own.
+    let is_short = |g: &&serde_json::Value| {
+        !lockstep
+            && g["length_ms"]
+                .as_f64()
+                .is_some_and(|ms| ms < INCIDENT_GAP_MS)
+    };
+    let short = gaps.iter().filter(|g| is_short(g)).count();
+    let mut out: Vec<Incident> = gaps
+        .into_iter()
+        .filter(|g| !is_short(g))
+        .map(|g| {
+            let resumed = g["resumed_at_s"].as_f64().unwrap_or(0.0);
+            let ms = g["length_ms"].as_f64().unwrap_or(f64::NAN);
+            let what = match g["stream"].as_str() {
+                Some("effort_command") => format!("loop open: no effort command for {ms:.1} ms"),
+                _ => format!("gap of {ms:.1} ms in the LOS stream"),
+            };
+            let (t_s, what) = if lockstep {
+                (resumed, format!("{what} (at simulated t = {resumed:.3} s)"))
+            } else {
+                (resumed - ms * 1e-3 - t0_unix_s, what)
+            };
+            Incident {
+                t_s,
+                node: node.to_string(),
+                what,
+            }
+        })
+        .collect();
+    if short > 0 {
+        out.push(Incident {
+            t_s: summary["duration_s"].as_f64().unwrap_or(0.0),
+            node: node.to_string(),
+            what: format!(
+                "{short} short gaps (under {INCIDENT_GAP_MS} ms) in its streams over the run"
+            ),
+        });
+    }
+    out
+}
+
+/// Shortest real-time gap listed as an incident of its own, ms: the plant's default watchdog.
+const INCIDENT_GAP_MS: f64 = 50.0;
 
 fn node_bin(dir: &Path, exe: &str) -> Result<PathBuf> {
     let p = dir.join(exe);
@@ -362,8 +528,8 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
     };
     let cfg = LaunchConfig::parse(&text, &name)?;
     let duration_s = args.duration_s.unwrap_or(cfg.duration_s);
-    if !(duration_s.is_finite() && duration_s > 0.0) {
-        bail!("--duration must be > 0 s (got {duration_s})");
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= MAX_DURATION_S) {
+        bail!("--duration must be in (0, {MAX_DURATION_S:e}] s (got {duration_s})");
     }
     // The gimbal config as an absolute path for the nodes; "" is the embedded paper config.
     let gimbal_config = match &base_dir {
@@ -385,6 +551,16 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             .unwrap_or_default(),
     };
     let record = cfg.record.clone().filter(|r| r.enabled && !args.no_record);
+    if args.check {
+        return check(
+            &cfg,
+            &name,
+            &gimbal_config,
+            &bin_dir,
+            duration_s,
+            record.is_some(),
+        );
+    }
     let out_root = match (&args.out_dir, &record, &base_dir) {
         (Some(d), _, _) => d.clone(),
         (None, Some(r), Some(b)) => b.join(&r.out_dir),
@@ -432,6 +608,7 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
                 set("config_file", gimbal_config.clone().into());
                 set("lockstep", lockstep.into());
                 set("duration_s", duration_s.into());
+                set("stats_path", stats_path(&run_dir, &node_name).into());
             }
             "stabilization_controller" | "disturbance_source" => {
                 set("config_file", gimbal_config.clone().into())
@@ -441,7 +618,10 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
                 set("duration_s", duration_s.into());
                 set("summary_path", summary_path.display().to_string().into());
             }
-            "recorder" => set("path", bag_path.display().to_string().into()),
+            "recorder" => {
+                set("path", bag_path.display().to_string().into());
+                set("stats_path", stats_path(&run_dir, &node_name).into());
+            }
             _ => {}
         }
         let params_file = run_dir.join(format!("{node_name}.params.yaml"));
@@ -477,6 +657,7 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
         );
     }
     let started = Instant::now();
+    let started_unix_s = unix_s();
     let mut incidents: Vec<Incident> = Vec::new();
     // Consumers first, so nothing the loop publishes is missed; the source last.
     for p in procs.iter_mut() {
@@ -500,6 +681,8 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             p.child = None;
             p.exit_code = status.code();
             let t_s = started.elapsed().as_secs_f64();
+            // What this instance noted is taken now: a restarted one writes the same file.
+            incidents.extend(harvest_stats(&run_dir, p, started_unix_s));
             let code = status.code().unwrap_or(-1);
             if code == 0 && (p.entry.executable == "gimbal_plant" && lockstep) {
                 break 'supervise; // the simulation is done
@@ -510,7 +693,7 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             incidents.push(Incident {
                 t_s,
                 node: p.name.clone(),
-                what: format!("exited with code {code}"),
+                what: describe_exit(status),
             });
             if p.entry.restart == RestartPolicy::OnFailure && p.restarts < p.entry.max_restarts {
                 p.restarts += 1;
@@ -568,9 +751,23 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
     stop(&mut procs, &["recorder"], grace);
     let wall_s = started.elapsed().as_secs_f64();
 
-    let summary: Option<serde_json::Value> = std::fs::read_to_string(&summary_path)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
+    let summary: Option<serde_json::Value> = read_json(&summary_path);
+    // What the nodes saw of each other's faults, on the launcher's time line.
+    for p in &procs {
+        incidents.extend(harvest_stats(&run_dir, p, started_unix_s));
+    }
+    if let (Some(s), Some(analyzer)) = (
+        &summary,
+        procs.iter().find(|p| p.entry.executable == "los_analyzer"),
+    ) {
+        incidents.extend(analyzer_incidents(
+            &analyzer.name,
+            s,
+            lockstep,
+            started_unix_s,
+        ));
+    }
+    incidents.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let nodes: Vec<serde_json::Value> = procs
         .iter()
         .map(|p| serde_json::json!({"name": p.name, "executable": p.entry.executable, "exit_code": p.exit_code, "restarts": p.restarts}))
@@ -587,6 +784,8 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
         "nodes": nodes,
         "incidents": incidents,
     });
+    // The report stays with the run, whatever happens next.
+    let _ = std::fs::write(run_dir.join("launch.json"), format!("{report:#}\n"));
     if args.json {
         println!("{report}");
     } else {
@@ -608,6 +807,40 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             logs.display()
         ),
     }
+}
+
+/// `eots launch --check`: what [`run`] would need before it spawns anything, and what each node
+/// reads first (the gimbal config and its profile), without starting a node.
+fn check(
+    cfg: &LaunchConfig,
+    name: &str,
+    gimbal_config: &str,
+    bin_dir: &Path,
+    duration_s: f64,
+    record: bool,
+) -> Result<()> {
+    let gimbal = (!gimbal_config.is_empty()).then_some(Path::new(gimbal_config));
+    let loaded = eots_io::load_gimbal_config(gimbal)
+        .map_err(|e| anyhow::anyhow!("{name}: gimbal_config: {e}"))?;
+    let mut executables: Vec<&str> = cfg.nodes.iter().map(|n| n.executable.as_str()).collect();
+    if record {
+        executables.push("recorder");
+    }
+    executables.sort_unstable();
+    executables.dedup();
+    for exe in &executables {
+        node_bin(bin_dir, exe).with_context(|| name.to_string())?;
+    }
+    let time = match cfg.time {
+        TimeMode::Lockstep => "lockstep",
+        TimeMode::Realtime => "real time",
+    };
+    println!(
+        "OK {name}: {time} for {duration_s} s, nodes {}, gimbal config {}",
+        executables.join(", "),
+        loaded.name
+    );
+    Ok(())
 }
 
 fn print_report(r: &serde_json::Value) {

@@ -67,6 +67,10 @@ fn main() {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => e.exit(), // --help, --version: stdout, exit 0
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            eprintln!("eots: error: a subcommand is required (see eots --help)");
+            std::process::exit(2);
+        }
         Err(e) => {
             // clap's message spans lines (what is wrong, then usage and tips): keep the part
             // before the usage, on one line.

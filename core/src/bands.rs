@@ -48,6 +48,10 @@ impl Default for BandRule {
 /// keeps `100 * 0.75^24 = 0.1003` exactly as the paper does.
 const FMIN_TOLERANCE: f64 = 0.01;
 
+/// Most bands a band rule makes (and so a profile may hold): the sines of Eq. 3 cost
+/// bands × samples.
+pub const MAX_BANDS: usize = 1000;
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BandError {
     #[error("band rule: fmax_hz must be finite and > 0 (got {0})")]
@@ -56,7 +60,9 @@ pub enum BandError {
     BadFmin(f64),
     #[error("band rule: ratio must be in (0, 1) (got {0})")]
     BadRatio(f64),
-    #[error("band rule: {0} bands is more than the 1000 allowed; raise fmin_hz or lower ratio")]
+    #[error(
+        "band rule: {0} bands is more than the {MAX_BANDS} allowed; raise fmin_hz or lower ratio"
+    )]
     TooManyBands(usize),
     #[error("band rule: paper rounding merges edges below 0.01 Hz; use exact rounding")]
     RoundingCollapses,
@@ -111,7 +117,7 @@ impl BandRule {
             }
             descending.push(edge);
             k += 1;
-            if descending.len() > 1000 {
+            if descending.len() > MAX_BANDS {
                 return Err(BandError::TooManyBands(descending.len()));
             }
         }

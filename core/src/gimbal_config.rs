@@ -207,6 +207,18 @@ impl GimbalConfig {
         }
         positive("loop_rate_hz", self.loop_rate_hz)?;
         positive("plant_rate_hz", self.plant_rate_hz)?;
+        // A gimbal loop runs at kHz; a simulated second must stay a few million plant steps.
+        for (field, v, max) in [
+            ("loop_rate_hz", self.loop_rate_hz, 100e3),
+            ("plant_rate_hz", self.plant_rate_hz, 1e6),
+        ] {
+            if v > max {
+                return Err(invalid(
+                    field,
+                    format!("{v} Hz is more than the {max} Hz allowed"),
+                ));
+            }
+        }
         let ratio = self.plant_rate_hz / self.loop_rate_hz;
         if ratio < 1.0 || (ratio - ratio.round()).abs() > 1e-9 {
             return Err(invalid(

@@ -330,7 +330,18 @@ impl DisturbanceProfile {
             if p.bands.is_empty() {
                 return Err(invalid(format!("axes.{name}.bands"), "no bands"));
             }
+            if p.bands.len() > crate::bands::MAX_BANDS {
+                return Err(invalid(
+                    format!("axes.{name}.bands"),
+                    format!(
+                        "{} bands is more than the {} a band rule makes",
+                        p.bands.len(),
+                        crate::bands::MAX_BANDS
+                    ),
+                ));
+            }
             let mut lower = 0.0;
+            let mut variance = 0.0;
             for (i, b) in p.bands.iter_mut().enumerate() {
                 let field = |f: &str| format!("axes.{name}.bands[{i}].{f}");
                 let close =
@@ -389,6 +400,17 @@ impl DisturbanceProfile {
                 }
                 b.lower_hz = lower;
                 lower = b.selected_hz;
+                variance += b.averaged_power * b.bandwidth_hz;
+            }
+            let max = crate::sampling::MAX_BODY_RATE_RAD_S;
+            if variance.sqrt() > max {
+                return Err(invalid(
+                    format!("axes.{name}.bands[*].averaged_power"),
+                    format!(
+                        "the bands add up to {:e} rad/s RMS, beyond the {max} rad/s any body turns (wrong units?)",
+                        variance.sqrt()
+                    ),
+                ));
             }
         }
         let edges = |a: &AxisProfile| a.bands.iter().map(|b| b.selected_hz).collect::<Vec<_>>();

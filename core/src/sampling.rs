@@ -76,6 +76,15 @@ pub enum SamplingError {
         t_s: f64,
     },
     #[error(
+        "{axis} rate is {value} rad/s at sample {index} (t = {t_s:.6} s): beyond {MAX_BODY_RATE_RAD_S} rad/s no body turns; a logging fault or the wrong units?"
+    )]
+    Implausible {
+        axis: &'static str,
+        value: f64,
+        index: usize,
+        t_s: f64,
+    },
+    #[error(
         "timestamps go backwards or repeat at sample {index} (t = {t_s:.6} s, {dt_s:.6} s after the previous one)"
     )]
     NotIncreasing { index: usize, t_s: f64, dt_s: f64 },
@@ -97,6 +106,11 @@ pub enum SamplingError {
 }
 
 const MIN_SAMPLES: usize = 16;
+
+/// Largest body rate taken for real, rad/s (57 000 °/s): gyros saturate far below (2000 °/s is
+/// 35 rad/s), so a larger value is a logging fault or the wrong units, and its square would
+/// overflow the PSD.
+pub const MAX_BODY_RATE_RAD_S: f64 = 1000.0;
 
 /// Validate and (if needed) resample `series` under `policy`.
 pub fn regularize(
@@ -138,6 +152,14 @@ pub fn regularize(
     for (axis, values) in BodyAxis::ALL.iter().zip(&series.rate_rad_s) {
         if let Some(i) = (start..end).find(|&i| !values[i].is_finite()) {
             return Err(SamplingError::NonFinite {
+                axis: axis.name(),
+                value: values[i],
+                index: i,
+                t_s: rel_s(i),
+            });
+        }
+        if let Some(i) = (start..end).find(|&i| values[i].abs() > MAX_BODY_RATE_RAD_S) {
+            return Err(SamplingError::Implausible {
                 axis: axis.name(),
                 value: values[i],
                 index: i,

@@ -281,6 +281,15 @@ pub(crate) fn read_bag(
                             if channel.message_encoding != CDR {
                                 return Err(not_cdr());
                             }
+                            // The name was chosen from every file; in this one it may carry
+                            // another type (a split bag recorded across a change).
+                            let type_name = mcap_storage::schema_name(channel);
+                            if !type_name.is_empty() && type_name != Imu::TYPE_NAME {
+                                return Err(ReadErrorKind::WrongType {
+                                    topic: topic.to_string(),
+                                    type_name: type_name.to_string(),
+                                });
+                            }
                             let t = log_time_ns(topic, acc.len(), log_time)?;
                             acc.push(t, data)
                         }
@@ -314,6 +323,15 @@ pub(crate) fn read_bag(
                         continue;
                     }
                     let acc = match chosen_samples.as_mut() {
+                        Some(_) if !topic.is_imu() && chosen.as_deref() == Some(&topic.name) => {
+                            return Err(ReadError::new(
+                                &file.path,
+                                ReadErrorKind::WrongType {
+                                    topic: topic.name.clone(),
+                                    type_name: topic.type_name.clone(),
+                                },
+                            ));
+                        }
                         Some(acc) if acc.topic == topic.name => acc,
                         Some(_) => continue,
                         None if !topic.is_imu() => continue,

@@ -97,8 +97,13 @@ type Items = Result<Box<dyn Iterator<Item = Result<Item, ULogError>>>, ULogError
 
 /// A sample, or another message (whose subscription name we note), or nothing of interest.
 enum Item {
-    Sample { t_us: u64, xyz: Vec<f32> },
+    Sample {
+        t_us: u64,
+        xyz: Vec<f32>,
+    },
     Subscription(String),
+    /// `incompat_flags[0]` with bits beyond "data appended" set: the spec says not to read on.
+    UnknownIncompatFlags(u8),
     Other,
 }
 
@@ -108,6 +113,10 @@ fn other(msg: UlogMessage) -> Item {
             Item::Subscription(format!("{}[{}]", unrename(sub.message_name), sub.multi_id))
         }
         UlogMessage::AddSubscription(sub) => Item::Subscription(unrename(sub.message_name)),
+        // yule_log refuses unknown bits in bytes 1-7 only; bit 0 of byte 0 is "data appended".
+        UlogMessage::FlagBits(flags) if flags.incompat_flags[0] & !1 != 0 => {
+            Item::UnknownIncompatFlags(flags.incompat_flags[0])
+        }
         _ => Item::Other,
     }
 }
@@ -184,6 +193,11 @@ pub(crate) fn read(
                 count += 1;
             }
             Item::Subscription(name) => logged.push(name),
+            Item::UnknownIncompatFlags(bits) => {
+                return Err(fail(ReadErrorKind::Ulog(format!(
+                    "incompat_flags[0] = {bits:#04x} sets bits this reader does not know; the ULog format says such a log must not be read"
+                ))));
+            }
             Item::Other => {}
         }
         progress.update(bytes_read.get());

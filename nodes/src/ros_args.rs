@@ -28,6 +28,15 @@ pub struct RosArgs {
 /// [--]` are refused: every setting of these nodes is a ROS parameter. `node_name` is the name
 /// the node would have without `__node:=`, used to pick its section of a parameters file.
 pub fn parse(args: &[String], default_node_name: &str) -> Result<RosArgs, String> {
+    parse_args(args, default_node_name).map_err(|e| one_line(&e))
+}
+
+/// An error that quotes an argument or path holding a line break stays one line.
+fn one_line(error: &str) -> String {
+    error.replace('\n', "\\n").replace('\r', "\\r")
+}
+
+fn parse_args(args: &[String], default_node_name: &str) -> Result<RosArgs, String> {
     let mut out = RosArgs::default();
     let mut files = Vec::new();
     let mut cli_params = Vec::new();
@@ -107,6 +116,13 @@ fn split_assignment<'a>(rule: &'a str, what: &str) -> Result<(&'a str, &'a str),
 /// `ros__parameters`; nested maps become dotted names as in rcl. Wildcard sections apply first
 /// so that a node's own section overrides them.
 pub fn read_params_file(
+    path: &Path,
+    full_name: &str,
+) -> Result<BTreeMap<String, ParameterValue>, String> {
+    params_of_file(path, full_name).map_err(|e| one_line(&e))
+}
+
+fn params_of_file(
     path: &Path,
     full_name: &str,
 ) -> Result<BTreeMap<String, ParameterValue>, String> {

@@ -456,7 +456,11 @@ pub fn run_node(name: &str, main: impl FnOnce() -> Result<(), NodeError>) -> ! {
     match main() {
         Ok(()) => std::process::exit(0),
         Err(NodeError(msg)) => {
-            eprintln!("{name}: error: {msg}");
+            // One line whatever the message quotes (a path with a line break, say).
+            eprintln!(
+                "{name}: error: {}",
+                msg.replace('\n', "\\n").replace('\r', "\\r")
+            );
             std::process::exit(2)
         }
     }

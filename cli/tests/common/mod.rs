@@ -1,6 +1,8 @@
-//! Running the `eots` binary from tests.
+//! Running the `eots` binary from tests, and the inputs it reads.
 
 #![allow(dead_code)]
+
+pub mod inputs;
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -45,13 +47,19 @@ pub fn json<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> serde_json::Value {
 
 /// Exit code 2, exactly one line on stderr, `eots: error: …` mentioning every `needle`.
 pub fn assert_refused<S: AsRef<std::ffi::OsStr>>(args: &[S], needles: &[&str]) -> String {
-    let out = eots(args);
+    assert_one_error_line(&eots(args), "eots: error: ", needles)
+}
+
+/// `out` is a refusal: exit code 2, no panic, exactly one non-empty line on stderr that starts
+/// with `prefix` and mentions every `needle`. Returns that line.
+pub fn assert_one_error_line(out: &Output, prefix: &str, needles: &[&str]) -> String {
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(out.status.code(), Some(2), "exit code; stderr: {stderr}");
     assert!(!stderr.contains("panicked"), "panic: {stderr}");
     let lines: Vec<&str> = stderr.lines().collect();
     assert_eq!(lines.len(), 1, "one line expected, got: {stderr}");
-    assert!(lines[0].starts_with("eots: error: "), "{stderr}");
+    assert!(lines[0].starts_with(prefix), "{stderr}");
+    assert!(lines[0].len() > prefix.len(), "empty message: {stderr}");
     for n in needles {
         assert!(lines[0].contains(n), "'{n}' missing from: {stderr}");
     }
