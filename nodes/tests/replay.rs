@@ -45,6 +45,10 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
             &format!("bag:={}", bag.display()),
             "-p",
             "rate_factor:=4.0",
+            // This test reads only after the source has exited: give the reader's side of the
+            // match time on a busy machine (the writer's side is waited for).
+            "-p",
+            "start_delay_s:=3.0",
         ])
         .status()
         .unwrap();
