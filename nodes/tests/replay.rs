@@ -36,7 +36,7 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
         "sensor_msgs",
         "Imu",
     );
-    let status = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
+    let source = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
         .args([
             "--ros-args",
             "-p",
@@ -45,22 +45,32 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
             &format!("bag:={}", bag.display()),
             "-p",
             "rate_factor:=4.0",
-            // This test reads only after the source has exited: give the reader's side of the
-            // match time on a busy machine (the writer's side is waited for).
+            // Time for the reader's side of the match on a busy machine (the source waits for
+            // the writer's side itself).
             "-p",
-            "start_delay_s:=3.0",
+            "start_delay_s:=2.0",
         ])
-        .status()
+        .spawn()
         .unwrap();
-    assert!(status.success());
+    let mut source = common::KillOnDrop(source);
+    // Read while the source runs: transient local serves a reader that matched late only while
+    // the writer is alive.
     let mut got: Vec<(Instant, Imu)> = Vec::new();
-    let until = Instant::now() + Duration::from_secs(15);
+    let mut take_errors: Vec<String> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(30);
     while got.len() < n && Instant::now() < until {
         match sub.take() {
             Ok(Some((imu, _))) => got.push((Instant::now(), imu)),
-            _ => std::thread::sleep(Duration::from_millis(2)),
+            Ok(None) => std::thread::sleep(Duration::from_millis(2)),
+            Err(e) => {
+                take_errors.push(format!("{e:?}"));
+                std::thread::sleep(Duration::from_millis(2));
+            }
         }
     }
+    let status = source.0.wait().unwrap();
+    assert!(status.success(), "source: {status}");
+    assert!(take_errors.is_empty(), "take() failed: {take_errors:?}");
     assert_eq!(got.len(), n, "samples received");
     for (i, (_, imu)) in got.iter().enumerate() {
         let w = &imu.angular_velocity;
