@@ -36,6 +36,8 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
         "sensor_msgs",
         "Imu",
     );
+    // The spinner keeps the node's view of discovery current (and drains its events).
+    common::spin(&mut node);
     let source = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
         .args([
             "--ros-args",
@@ -71,6 +73,12 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
     let status = source.0.wait().unwrap();
     assert!(status.success(), "source: {status}");
     assert!(take_errors.is_empty(), "take() failed: {take_errors:?}");
+    assert_eq!(
+        got.len(),
+        n,
+        "samples received ({} matched publishers now)",
+        sub.get_publisher_count(&node)
+    );
     assert_eq!(got.len(), n, "samples received");
     for (i, (_, imu)) in got.iter().enumerate() {
         let w = &imu.angular_velocity;
