@@ -1222,15 +1222,7 @@ fn fake_node_dir() -> PathBuf {
     static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
         let dir = scratch_dir("bad_launch_fake_nodes");
-        for n in [
-            "disturbance_source",
-            "gimbal_plant",
-            "stabilization_controller",
-            "los_analyzer",
-            "recorder",
-        ] {
-            std::fs::write(dir.join(n), b"").unwrap();
-        }
+        common::write_fake_nodes(&dir);
         dir
     })
     .clone()

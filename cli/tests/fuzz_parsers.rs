@@ -1083,16 +1083,7 @@ fn fuzz_launch_config_check() {
     .unwrap();
     // --check only looks for the executables: empty files do.
     let nodes = dir.join("nodes");
-    std::fs::create_dir_all(&nodes).unwrap();
-    for n in [
-        "disturbance_source",
-        "gimbal_plant",
-        "stabilization_controller",
-        "los_analyzer",
-        "recorder",
-    ] {
-        std::fs::write(nodes.join(n), b"").unwrap();
-    }
+    common::write_fake_nodes(&nodes);
     let seeds = vec![
         repo_text("launch_configs/paper_launch.yaml"),
         repo_text("launch_configs/realtime_launch.yaml"),

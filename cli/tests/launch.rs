@@ -10,13 +10,7 @@ fn node_bins_built() {
         .parent()
         .unwrap()
         .to_path_buf();
-    for n in [
-        "disturbance_source",
-        "gimbal_plant",
-        "stabilization_controller",
-        "los_analyzer",
-        "recorder",
-    ] {
+    for n in common::NODE_EXECUTABLES {
         assert!(
             dir.join(n).is_file(),
             "{n} not built in {}: build the workspace (tests/run does)",

@@ -7,6 +7,24 @@ pub mod inputs;
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// The node executables `eots launch` starts.
+pub const NODE_EXECUTABLES: [&str; 5] = [
+    "disturbance_source",
+    "gimbal_plant",
+    "stabilization_controller",
+    "los_analyzer",
+    "recorder",
+];
+
+/// Empty files named like the node executables in `dir`: `eots launch --check` looks for them
+/// and never runs them.
+pub fn write_fake_nodes(dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    for n in NODE_EXECUTABLES {
+        std::fs::write(dir.join(n), b"").unwrap();
+    }
+}
+
 pub fn eots<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_eots"))
         .args(args)
