@@ -156,6 +156,16 @@ fn recorder_for<M: RosMessage + 'static>(
     ))
 }
 
+/// Drains every topic into the bag; the first failure, named by its topic.
+fn drain_all(drains: &mut [(Drain, TopicTally)], bag: &mut BagWriter) -> Option<String> {
+    for (drain, tally) in drains.iter_mut() {
+        if let Err(e) = drain(bag, tally) {
+            return Some(format!("{}: {}", tally.name, e.0));
+        }
+    }
+    None
+}
+
 #[derive(serde::Serialize)]
 struct RecorderStats<'a> {
     topics: &'a [TopicTally],
@@ -250,22 +260,12 @@ fn run() -> Result<(), NodeError> {
     let mut failed = None;
     while node.running() && failed.is_none() {
         waiter.wait(Duration::from_millis(50));
-        for (drain, tally) in drains.iter_mut() {
-            if let Err(e) = drain(&mut bag, tally) {
-                failed = Some(format!("{}: {}", tally.name, e.0));
-                break;
-            }
-        }
+        failed = drain_all(&mut drains, &mut bag);
     }
     // Whatever arrived while stopping is still written, then the file is completed.
     if failed.is_none() {
         std::thread::sleep(Duration::from_millis(100));
-        for (drain, tally) in drains.iter_mut() {
-            if let Err(e) = drain(&mut bag, tally) {
-                failed = Some(format!("{}: {}", tally.name, e.0));
-                break;
-            }
-        }
+        failed = drain_all(&mut drains, &mut bag);
     }
     let finished = bag.finish();
     let tallies: Vec<TopicTally> = drains.into_iter().map(|(_, t)| t).collect();
