@@ -9,8 +9,8 @@ use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -88,6 +88,9 @@ struct RecordConfig {
     out_dir: PathBuf,
     #[serde(default)]
     topics: Vec<String>,
+    /// Folder the bag goes in (a run folder of its own inside it), instead of the run folder:
+    /// e.g. a data disk, so a full one stops the recording and nothing else.
+    bag_dir: Option<PathBuf>,
 }
 
 fn yes() -> bool {
@@ -199,6 +202,16 @@ struct Proc {
     exit_code: Option<i32>,
     /// Stopped by us (shutdown), not failed.
     stopping: bool,
+    /// What the node's output threads saw: its last error line, and a log write that failed.
+    output: Arc<Mutex<NodeOutput>>,
+}
+
+#[derive(Debug, Default)]
+struct NodeOutput {
+    /// The node's last line on stderr that says `error` (its one-line reason for exiting).
+    last_error: Option<String>,
+    /// The first failed write of its log files.
+    log_failure: Option<String>,
 }
 
 /// Something the summary must tell.
@@ -207,6 +220,29 @@ struct Incident {
     t_s: f64,
     node: String,
     what: String,
+    /// A fault (the loop opened, a node died, samples or recording were lost) makes the run
+    /// `degraded` and the exit non-zero; a note (a restart, short hiccups) does not.
+    fault: bool,
+}
+
+impl Incident {
+    fn fault(t_s: f64, node: &str, what: String) -> Self {
+        Incident {
+            t_s,
+            node: node.to_string(),
+            what,
+            fault: true,
+        }
+    }
+
+    fn note(t_s: f64, node: &str, what: String) -> Self {
+        Incident {
+            t_s,
+            node: node.to_string(),
+            what,
+            fault: false,
+        }
+    }
 }
 
 /// Longest run, s: what the plant accepts as its `duration_s` (about 116 days).
@@ -233,10 +269,20 @@ fn harvest_stats(run_dir: &Path, p: &Proc, t0_unix_s: f64) -> Vec<Incident> {
         return Vec::new();
     }
     let path = PathBuf::from(stats_path(run_dir, &p.name));
+    if !path.exists() {
+        return Vec::new();
+    }
     let stats = read_json(&path);
     let kept = run_dir.join(format!("{}.stats.{}.json", p.name, p.restarts));
-    let _ = std::fs::rename(&path, kept);
-    node_incidents(&p.name, stats.as_ref(), t0_unix_s)
+    let mut out = node_incidents(&p.name, stats.as_ref(), t0_unix_s);
+    if let Err(e) = std::fs::rename(&path, &kept) {
+        out.push(Incident::fault(
+            unix_s() - t0_unix_s,
+            &p.name,
+            format!("cannot keep its stats as {}: {e}", kept.display()),
+        ));
+    }
+    out
 }
 
 fn read_json(path: &Path) -> Option<serde_json::Value> {
@@ -267,10 +313,10 @@ fn node_incidents(node: &str, stats: Option<&serde_json::Value>, t0_unix_s: f64)
             Some(s) => format!("back after {s:.2} s"),
             None => "not back before the end".to_string(),
         };
-        out.push(Incident {
-            t_s: o["at_unix_s"].as_f64().unwrap_or(t0_unix_s) - t0_unix_s,
-            node: node.to_string(),
-            what: format!(
+        out.push(Incident::fault(
+            o["at_unix_s"].as_f64().unwrap_or(t0_unix_s) - t0_unix_s,
+            node,
+            format!(
                 "watchdog: no {} for {:.1} ms, {} ({lasted})",
                 o["stream"].as_str().unwrap_or("input"),
                 o["silent_ms"].as_f64().unwrap_or(f64::NAN),
@@ -280,19 +326,19 @@ fn node_incidents(node: &str, stats: Option<&serde_json::Value>, t0_unix_s: f64)
                     "base rate taken as zero"
                 }
             ),
-        });
+        ));
     }
     for t in stats["topics"].as_array().into_iter().flatten() {
         let gaps = t["dds_sequence_gaps"].as_u64().unwrap_or(0);
         if gaps > 0 {
-            out.push(Incident {
-                t_s: stats["wall_s"].as_f64().unwrap_or(0.0),
-                node: node.to_string(),
-                what: format!(
+            out.push(Incident::fault(
+                stats["wall_s"].as_f64().unwrap_or(0.0),
+                node,
+                format!(
                     "{gaps} samples of {} never arrived (DDS sequence gaps)",
                     t["name"].as_str().unwrap_or("?")
                 ),
-            });
+            ));
         }
     }
     out
@@ -335,21 +381,15 @@ fn analyzer_incidents(
             } else {
                 (resumed - ms * 1e-3 - t0_unix_s, what)
             };
-            Incident {
-                t_s,
-                node: node.to_string(),
-                what,
-            }
+            Incident::fault(t_s, node, what)
         })
         .collect();
     if short > 0 {
-        out.push(Incident {
-            t_s: summary["duration_s"].as_f64().unwrap_or(0.0),
-            node: node.to_string(),
-            what: format!(
-                "{short} short gaps (under {INCIDENT_GAP_MS} ms) in its streams over the run"
-            ),
-        });
+        out.push(Incident::note(
+            summary["duration_s"].as_f64().unwrap_or(0.0),
+            node,
+            format!("{short} short gaps (under {INCIDENT_GAP_MS} ms) in its streams over the run"),
+        ));
     }
     out
 }
@@ -387,8 +427,26 @@ fn write_params(
 }
 
 fn spawn(bin_dir: &Path, p: &mut Proc, logs: &Path, env: &[(String, String)]) -> Result<()> {
+    use std::os::unix::process::CommandExt;
     let bin = node_bin(bin_dir, &p.entry.executable)?;
-    let mut child = Command::new(&bin)
+    let launcher = std::process::id() as libc::pid_t;
+    let mut command = Command::new(&bin);
+    // SAFETY: runs in the forked child before exec and only makes async-signal-safe calls.
+    unsafe {
+        command.pre_exec(move || {
+            // A launcher that dies (SIGKILL, a crash) takes its nodes with it: each gets SIGTERM
+            // and finishes its files, instead of running on as an orphan.
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher may have died between fork and prctl: then nobody would signal us.
+            if libc::getppid() != launcher {
+                return Err(std::io::Error::other("the launcher exited"));
+            }
+            Ok(())
+        });
+    }
+    let mut child = command
         .args(["--ros-args", "-r"])
         .arg(format!("__node:={}", p.name))
         .arg("--params-file")
@@ -419,18 +477,34 @@ fn spawn(bin_dir: &Path, p: &mut Proc, logs: &Path, env: &[(String, String)]) ->
         let Some(stream) = stream else { continue };
         let path = logs.join(format!("{}.{suffix}.log", p.name));
         let name = p.name.clone();
+        let output = Arc::clone(&p.output);
         std::thread::spawn(move || {
+            let note_failure = |e: std::io::Error| {
+                if let Ok(mut o) = output.lock() {
+                    o.log_failure
+                        .get_or_insert_with(|| format!("{}: {e}", path.display()));
+                }
+            };
             let mut file = std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
                 .open(&path)
+                .map_err(|e| note_failure(e))
                 .ok();
             for line in BufReader::new(stream).lines().map_while(Result::ok) {
-                if let Some(f) = file.as_mut() {
-                    let _ = writeln!(f, "{line}");
+                if let Some(f) = file.as_mut()
+                    && let Err(e) = writeln!(f, "{line}")
+                {
+                    note_failure(e);
+                    file = None; // one failure is reported; the node's output still shows below
                 }
                 if suffix == "err" {
-                    eprintln!("[{name}] {line}");
+                    if line.contains("error") {
+                        if let Ok(mut o) = output.lock() {
+                            o.last_error = Some(line.clone());
+                        }
+                    }
+                    let _ = writeln!(std::io::stderr(), "[{name}] {line}");
                 }
             }
         });
@@ -566,13 +640,27 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
         (None, Some(r), Some(b)) => b.join(&r.out_dir),
         _ => PathBuf::from("bags"),
     };
-    let run_dir = out_root.join(format!("run-{}", utc_stamp()));
+    let run_name = format!("run-{}", utc_stamp());
+    let run_dir = out_root.join(&run_name);
     let logs = run_dir.join("logs");
     std::fs::create_dir_all(&logs)
         .with_context(|| format!("{}: cannot create the run folder", run_dir.display()))?;
     let run_dir = run_dir.canonicalize()?;
     let summary_path = run_dir.join("summary.json");
-    let bag_path = run_dir.join("run.mcap");
+    let bag_dir = match record.as_ref().and_then(|r| r.bag_dir.as_ref()) {
+        None => run_dir.clone(),
+        Some(d) => {
+            let d = match &base_dir {
+                Some(b) if d.is_relative() => b.join(d),
+                _ => d.clone(),
+            }
+            .join(&run_name);
+            std::fs::create_dir_all(&d)
+                .with_context(|| format!("{}: cannot create the bag folder", d.display()))?;
+            d.canonicalize()?
+        }
+    };
+    let bag_path = bag_dir.join("run.mcap");
     let lockstep = cfg.time == TimeMode::Lockstep;
 
     let mut entries = cfg.nodes.clone();
@@ -634,6 +722,7 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             restarts: 0,
             exit_code: None,
             stopping: false,
+            output: Arc::default(),
         });
     }
 
@@ -645,7 +734,13 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
         env.push(("ROS_DOMAIN_ID".into(), d.to_string()));
     }
     let interrupted = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+    // SIGHUP too: a closed terminal or a dropped ssh session must stop the suite cleanly, not
+    // kill the launcher and orphan its nodes.
+    for sig in [
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGHUP,
+    ] {
         signal_hook::flag::register(sig, Arc::clone(&interrupted))?;
     }
     if !args.json {
@@ -690,19 +785,34 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             if code == 0 && p.entry.executable == "los_analyzer" {
                 continue;
             }
-            incidents.push(Incident {
+            let reason = p
+                .output
+                .lock()
+                .ok()
+                .and_then(|o| o.last_error.clone())
+                .map(|e| format!(": {e}"))
+                .unwrap_or_default();
+            incidents.push(Incident::fault(
                 t_s,
-                node: p.name.clone(),
-                what: describe_exit(status),
-            });
+                &p.name,
+                format!("{}{reason}", describe_exit(status)),
+            ));
             if p.entry.restart == RestartPolicy::OnFailure && p.restarts < p.entry.max_restarts {
                 p.restarts += 1;
-                incidents.push(Incident {
+                incidents.push(Incident::note(
                     t_s,
-                    node: p.name.clone(),
-                    what: format!("restarted ({} of {})", p.restarts, p.entry.max_restarts),
-                });
+                    &p.name,
+                    format!("restarted ({} of {})", p.restarts, p.entry.max_restarts),
+                ));
                 spawn(&bin_dir, p, &logs, &env)?;
+            } else if p.entry.executable == "recorder" {
+                // The recording is lost from here on, the stabilization is not: a full disk or
+                // a recorder crash must not stop the gimbal loop.
+                incidents.push(Incident::fault(
+                    t_s,
+                    &p.name,
+                    "recording stopped; the loop runs on".to_string(),
+                ));
             } else {
                 outcome = "failed";
                 break 'supervise;
@@ -767,7 +877,33 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             started_unix_s,
         ));
     }
+    for p in &procs {
+        if let Some(failure) = p.output.lock().ok().and_then(|o| o.log_failure.clone()) {
+            incidents.push(Incident::fault(
+                wall_s,
+                &p.name,
+                format!("its log is incomplete: {failure}"),
+            ));
+        }
+    }
+    let bag_files = record
+        .as_ref()
+        .map(|_| bag_files(&bag_dir))
+        .unwrap_or_default();
+    if let Some(unfinished) = bag_files.iter().find(|f| f.ends_with(".partial")) {
+        incidents.push(Incident::fault(
+            wall_s,
+            "recorder",
+            format!(
+                "{unfinished} was left unfinished: `eots bag recover {unfinished} --out FIXED.mcap` saves its complete chunks"
+            ),
+        ));
+    }
     incidents.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    let faults = incidents.iter().filter(|i| i.fault).count();
+    if outcome == "completed" && faults > 0 {
+        outcome = "degraded";
+    }
     let nodes: Vec<serde_json::Value> = procs
         .iter()
         .map(|p| serde_json::json!({"name": p.name, "executable": p.entry.executable, "exit_code": p.exit_code, "restarts": p.restarts}))
@@ -779,23 +915,39 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
         "wall_s": wall_s,
         "outcome": outcome,
         "run_dir": run_dir.display().to_string(),
-        "bag": record.as_ref().map(|_| bag_path.display().to_string()),
+        "bag": record.as_ref().filter(|_| bag_path.is_file()).map(|_| bag_path.display().to_string()),
+        "bag_files": bag_files,
         "summary": summary,
         "nodes": nodes,
         "incidents": incidents,
     });
-    // The report stays with the run, whatever happens next.
-    let _ = std::fs::write(run_dir.join("launch.json"), format!("{report:#}\n"));
+    // The report stays with the run, whatever happens next; printed first, so a run folder
+    // that cannot take it (a full disk) still leaves it on stdout.
     if args.json {
         println!("{report}");
     } else {
         print_report(&report);
     }
+    let report_path = run_dir.join("launch.json");
+    write_whole(&report_path, format!("{report:#}\n").as_bytes()).with_context(|| {
+        format!(
+            "{}: the run report could not be kept",
+            report_path.display()
+        )
+    })?;
     match outcome {
         "completed" if summary.is_some() => Ok(()),
         "completed" => bail!(
             "the run ended but the analyzer wrote no summary (see {})",
             logs.display()
+        ),
+        "degraded" => bail!(
+            "the run completed with {faults} fault(s), first: {} (launch.json lists them)",
+            incidents
+                .iter()
+                .find(|i| i.fault)
+                .map(|i| format!("{} {}", i.node, i.what))
+                .unwrap_or_default()
         ),
         "interrupted" => Ok(()),
         _ => bail!(
@@ -807,6 +959,37 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             logs.display()
         ),
     }
+}
+
+/// The bag's storage files in its folder, finished (`.mcap`) or not (`.mcap.partial`),
+/// sorted by name.
+fn bag_files(bag_dir: &Path) -> Vec<String> {
+    let mut files: Vec<String> = std::fs::read_dir(bag_dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            let name = p.file_name().unwrap_or_default().to_string_lossy();
+            name.ends_with(".mcap") || name.ends_with(".mcap.partial")
+        })
+        .map(|p| p.display().to_string())
+        .collect();
+    files.sort();
+    files
+}
+
+/// Writes `bytes` to `path` beside it first, then renames: a full disk leaves the old file
+/// (or none), never a truncated one, and the error says why.
+fn write_whole(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let partial = path.with_extension("json.partial");
+    let result = std::fs::File::create(&partial)
+        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&partial, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    result
 }
 
 /// `eots launch --check`: what [`run`] would need before it spawns anything, and what each node
@@ -878,13 +1061,14 @@ fn print_report(r: &serde_json::Value) {
     }
     for i in r["incidents"].as_array().into_iter().flatten() {
         println!(
-            "  incident at {:.2} s: {} {}",
+            "  {} at {:.2} s: {} {}",
+            if i["fault"] == true { "fault" } else { "note " },
             i["t_s"].as_f64().unwrap_or(0.0),
             i["node"].as_str().unwrap_or(""),
             i["what"].as_str().unwrap_or("")
         );
     }
-    if let Some(b) = r["bag"].as_str() {
-        println!("  bag: {b}");
+    for b in r["bag_files"].as_array().into_iter().flatten() {
+        println!("  bag file: {}", b.as_str().unwrap_or(""));
     }
 }

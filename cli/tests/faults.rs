@@ -123,9 +123,17 @@ fn killed_nodes_are_survived_restarted_and_reported() {
     let source_killed = kill_child(pid, "disturbance_sou");
     let out = launcher.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "launch failed:\n{stderr}");
+    // Every node ran to the end, but the loop was open: the run is degraded, and says so.
+    assert!(
+        !out.status.success(),
+        "a run with faults exited 0:\n{stderr}"
+    );
+    assert!(
+        stderr.contains("the run completed with"),
+        "no one-line reason:\n{stderr}"
+    );
     let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(run["outcome"], "completed", "{run}");
+    assert_eq!(run["outcome"], "degraded", "{run}");
     let t0 = controller_killed - 5.0; // about when the launcher started
     eprintln!(
         "killed the controller at {:.2} s, the plant at {:.2} s, the source at {:.2} s",

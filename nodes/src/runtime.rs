@@ -4,6 +4,7 @@
 //! and stop cleanly on SIGINT/SIGTERM.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, channel};
@@ -377,7 +378,13 @@ impl RosNode {
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap_or_default()
             .as_secs_f64();
-        eprintln!("[{tag}] [{now:.6}] [{}]: {msg}", self.name);
+        // Not eprintln!, which panics when stderr is gone (a launcher that died with our pipe):
+        // a node must outlive its log reader long enough to finish its files.
+        let _ = writeln!(
+            std::io::stderr(),
+            "[{tag}] [{now:.6}] [{}]: {msg}",
+            self.name
+        );
         ros2_client::rosout!(self.node, level, "{}", msg);
     }
 
@@ -457,7 +464,8 @@ pub fn run_node(name: &str, main: impl FnOnce() -> Result<(), NodeError>) -> ! {
         Ok(()) => std::process::exit(0),
         Err(NodeError(msg)) => {
             // One line whatever the message quotes (a path with a line break, say).
-            eprintln!(
+            let _ = writeln!(
+                std::io::stderr(),
                 "{name}: error: {}",
                 msg.replace('\n', "\\n").replace('\r', "\\r")
             );

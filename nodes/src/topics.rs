@@ -28,22 +28,42 @@ pub const CLOCK: &str = "/clock";
 /// PX4's body rate over the uXRCE-DDS bridge (`px4_msgs/msg/VehicleAngularVelocity`).
 pub const PX4_ANGULAR_VELOCITY: &str = "/fmu/out/vehicle_angular_velocity";
 
-/// Streams the loop runs on (disturbance, gyro, effort): reliable so lockstep and the LOS
-/// figures lose nothing, transient-local so a node that matches late still gets the first
-/// samples. A reliable writer also serves best-effort readers such as rclpy's
-/// `qos_profile_sensor_data`. `on_sim_time` picks how long a write may wait for a slow reliable
-/// reader: in lockstep nothing may be dropped, so up to a second; on the wall clock a loop must
-/// not stall behind a slow subscriber, so 2 ms, after which that sample is dropped.
+/// How many samples a loop-stream writer keeps: lockstep, 10 s of a 1 kHz loop, so a passive
+/// reader (analyzer, recorder) may fall that far behind a faster-than-real-time run and lose
+/// nothing; real time, 1 s, the longest a live reliable reader may lag before it is left behind
+/// (it then sees a sequence gap, counted by the recorder and the analyzer).
+pub const LOCKSTEP_HISTORY_DEPTH: usize = 10_000;
+pub const REALTIME_HISTORY_DEPTH: usize = 1_000;
+
+/// Streams the loop runs on (disturbance, gyro, effort, LOS error). Chosen for a control loop:
+/// - **reliable**, so lockstep and the LOS figures lose nothing a live reader can still take, and
+///   so rclpy's default (reliable) subscribers match; a reliable writer also serves best-effort
+///   readers such as rclpy's `qos_profile_sensor_data`;
+/// - **keep last**, never keep all: a writer replaces its oldest sample rather than wait for a
+///   reader to acknowledge it, so no subscriber, however slow or dead (SIGKILLed, its lease not
+///   yet expired), can block the loop (vendor/rustdds/PATCHES.md);
+/// - **durability by time base**: lockstep is transient local, because its nodes start without a
+///   handshake and every node must see every period from the first; real time is volatile,
+///   because a sample is worth something to a loop only at the moment it is taken, and a node
+///   that (re)starts must not be handed seconds of history to act on.
+///
+/// `max_blocking_time` now bounds only a local socket backlog.
 pub fn loop_stream(on_sim_time: bool) -> QosProfile {
-    let max_blocking = if on_sim_time {
-        std::time::Duration::from_secs(1)
-    } else {
-        std::time::Duration::from_millis(2)
-    };
+    let (durability, depth) = loop_stream_durability(on_sim_time);
     QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::Wait(max_blocking))
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 2000 })
+        .reliability_reliable(WhenFull::Wait(std::time::Duration::from_millis(
+            if on_sim_time { 1000 } else { 2 },
+        )))
+        .durability(durability)
+        .history(History::KeepLast { depth })
+}
+
+fn loop_stream_durability(on_sim_time: bool) -> (Durability, usize) {
+    if on_sim_time {
+        (Durability::TransientLocal, LOCKSTEP_HISTORY_DEPTH)
+    } else {
+        (Durability::Volatile, REALTIME_HISTORY_DEPTH)
+    }
 }
 
 /// Everything else we publish: reliable, volatile, keep last 100 (rclpy's default subscriber
@@ -72,10 +92,12 @@ pub fn reliable_reader(depth: usize) -> QosProfile {
         .history(History::KeepLast { depth })
 }
 
-/// The reader side of [`loop_stream`].
-pub fn loop_stream_reader() -> QosProfile {
+/// The reader side of [`loop_stream`]: the same durability (a transient-local reader would not
+/// match a volatile writer), and a queue deep enough for a lockstep backlog.
+pub fn loop_stream_reader(on_sim_time: bool) -> QosProfile {
+    let (durability, _) = loop_stream_durability(on_sim_time);
     QosProfile::subscription_default()
         .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::TransientLocal)
+        .durability(durability)
         .history(History::KeepLast { depth: 100_000 })
 }

@@ -45,7 +45,13 @@ fn refused_gyro_samples_never_reach_the_effort_output() {
     );
     common::spin(&mut node);
     let controller = Command::new(env!("CARGO_BIN_EXE_stabilization_controller"))
-        .args(["--ros-args", "-p", "stale_timeout_s:=5.0"])
+        .args([
+            "--ros-args",
+            "-p",
+            "stale_timeout_s:=5.0",
+            "-p",
+            "max_gyro_age_s:=0.0",
+        ])
         .env("ROS_DOMAIN_ID", "87")
         .spawn()
         .unwrap();

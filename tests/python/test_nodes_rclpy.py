@@ -36,12 +36,13 @@ EXPECTED_TOPICS = {
     "/rosout": ["rcl_interfaces/msg/Log"],
 }
 
-# Publisher and offered durability: the loop streams keep history for late joiners.
+# Publisher and offered durability in real time: the loop streams are volatile (a node that
+# starts late, or restarts, must get no history to act on; lockstep makes them transient local).
 OFFERED_QOS = {
-    "/disturbance/imu": ("disturbance_source", "transient_local"),
-    "/gimbal/gyro": ("gimbal_plant", "transient_local"),
-    "/gimbal/effort_command": ("stabilization_controller", "transient_local"),
-    "/gimbal/los_error": ("gimbal_plant", "transient_local"),
+    "/disturbance/imu": ("disturbance_source", "volatile"),
+    "/gimbal/gyro": ("gimbal_plant", "volatile"),
+    "/gimbal/effort_command": ("stabilization_controller", "volatile"),
+    "/gimbal/los_error": ("gimbal_plant", "volatile"),
     "/gimbal/joint_states": ("gimbal_plant", "volatile"),
     "/los/statistics": ("los_analyzer", "volatile"),
     "/los/psd": ("los_analyzer", "volatile"),

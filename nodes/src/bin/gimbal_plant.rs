@@ -28,6 +28,9 @@ use ros2_client::{ParameterValue, Publisher};
 
 const NAME: &str = "gimbal_plant";
 
+/// Lockstep: how often `/clock` is repeated while the plant waits for a command.
+const CLOCK_REPEAT: Duration = Duration::from_millis(100);
+
 fn specs() -> Vec<ParamSpec> {
     vec![
         params::string(
@@ -202,12 +205,12 @@ fn run() -> Result<(), NodeError> {
     let mut effort_sub = node.subscription::<Float64MultiArray>(
         topics::EFFORT,
         Float64MultiArray::TYPE_NAME,
-        topics::loop_stream_reader(),
+        topics::loop_stream_reader(lockstep),
     )?;
     let mut base_sub = node.subscription::<Imu>(
         topics::BASE_IMU,
         Imu::TYPE_NAME,
-        topics::loop_stream_reader(),
+        topics::loop_stream_reader(lockstep),
     )?;
     let out = Outputs {
         clock: node.publisher::<Clock>(topics::CLOCK, topics::reliable())?,
@@ -351,9 +354,10 @@ fn run_lockstep(
             return Ok(());
         }
         let t_ns = (k as f64 * 1e9 / cfg.loop_rate_hz).round() as i64;
-        let _ = out.clock.publish(Clock {
+        let clock = Clock {
             clock: Time::from_nanos(t_ns).unwrap_or_default(),
-        });
+        };
+        let _ = out.clock.publish(clock.clone());
         let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
         let n0 = k * sub;
         let base_now = [
@@ -363,6 +367,7 @@ fn run_lockstep(
         out.publish(t_ns, gyro, &sims, base_angle, base_now);
         // This period's command, then the disturbance over the period.
         let wait_from = Instant::now();
+        let mut last_clock = wait_from;
         let command = loop {
             match effort_sub.take() {
                 Ok(Some((cmd, _))) => match check_command(&cmd, limits) {
@@ -386,6 +391,12 @@ fn run_lockstep(
                     "lockstep: no effort command for step {k} on {} within {timeout:?}",
                     node.resolve(topics::EFFORT)
                 )));
+            }
+            // Still at this step: a controller that (re)started meanwhile learns the time from
+            // /clock, so it answers this period's gyro sample and none of the history before it.
+            if last_clock.elapsed() > CLOCK_REPEAT {
+                let _ = out.clock.publish(clock.clone());
+                last_clock = Instant::now();
             }
             waiter.wait(Duration::from_millis(20));
         };

@@ -181,15 +181,18 @@ fn run() -> Result<(), NodeError> {
     let mut truth_sub = None;
     let mut gyro_sub = None;
     if from_gyro {
-        let mut s =
-            node.subscription::<Imu>(topics::GYRO, Imu::TYPE_NAME, topics::loop_stream_reader())?;
+        let mut s = node.subscription::<Imu>(
+            topics::GYRO,
+            Imu::TYPE_NAME,
+            topics::loop_stream_reader(node.use_sim_time()),
+        )?;
         waiter.watch(&mut s)?;
         gyro_sub = Some(s);
     } else {
         let mut s = node.subscription::<LosError>(
             topics::LOS_ERROR,
             LosError::TYPE_NAME,
-            topics::loop_stream_reader(),
+            topics::loop_stream_reader(node.use_sim_time()),
         )?;
         waiter.watch(&mut s)?;
         truth_sub = Some(s);
@@ -388,13 +391,16 @@ fn run() -> Result<(), NodeError> {
     Ok(())
 }
 
+/// The summary table on stdout. Written, not `println!`ed: a launcher that died with our pipe
+/// must not make the analyzer panic before its summary file is safe.
 fn print_table(s: &Summary) {
-    println!(
-        "LOS summary ({}, {:.1} s of data, settle {} s, jitter above {} Hz, {} gaps, {} refused)",
+    use std::io::Write;
+    let mut text = format!(
+        "LOS summary ({}, {:.1} s of data, settle {} s, jitter above {} Hz, {} gaps, {} refused)\n",
         s.source, s.duration_s, s.settle_s, s.jitter_highpass_hz, s.gaps, s.rejected
     );
-    println!(
-        "  {:<5} {:>8} {:>14} {:>14} {:>20} {:>14}",
+    text += &format!(
+        "  {:<5} {:>8} {:>14} {:>14} {:>20} {:>14}\n",
         "axis",
         "samples",
         "los_rms_urad",
@@ -403,8 +409,8 @@ fn print_table(s: &Summary) {
         "los_mean_urad"
     );
     for (name, a) in &s.axes {
-        println!(
-            "  {:<5} {:>8} {:>14.3} {:>14.3} {:>20.3} {:>14.3}",
+        text += &format!(
+            "  {:<5} {:>8} {:>14.3} {:>14.3} {:>20.3} {:>14.3}\n",
             name,
             a.samples,
             a.los_rms_urad,
@@ -413,6 +419,7 @@ fn print_table(s: &Summary) {
             a.los_mean_urad
         );
     }
+    let _ = std::io::stdout().write_all(text.as_bytes());
 }
 
 #[allow(clippy::too_many_arguments)]

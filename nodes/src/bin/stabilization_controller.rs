@@ -2,6 +2,11 @@
 //! command. Every gain and limit is a ROS 2 parameter, checked when set (field ranges of the
 //! gimbal config, and the discrete loop must stay stable) with the reason returned to the caller.
 //! A stale gyro stream gives zero effort and a warning.
+//!
+//! A controller that starts or restarts next to a running loop acts only on fresh gyro samples
+//! (stamped within `max_gyro_age_s` of the wall clock, or not before the latest `/clock` on sim
+//! time), never on history a publisher keeps for late joiners, and ramps its input from zero over
+//! `start_ramp_s`: a gimbal that drifted while the loop was open is caught gently, not slewed.
 
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -14,6 +19,7 @@ use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
+use eots_nodes::sim_time::NodeClock;
 use eots_nodes::wait::Waiter;
 use eots_nodes::{config, topics};
 use ros2_client::ParameterValue;
@@ -90,6 +96,16 @@ fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
             34.9,
             "refuse gyro samples beyond this, rad/s (the gyro's full scale: 2000 deg/s)",
         ),
+        params::double(
+            "max_gyro_age_s",
+            0.003,
+            "real time: act only on gyro samples stamped at most this long ago, s (0: any age; the gyro's clock must be this machine's)",
+        ),
+        params::double(
+            "start_ramp_s",
+            0.1,
+            "joining a running loop: ramp the rate error from zero over this long, s",
+        ),
         input_guard::max_jump_param(),
     ];
     for axis in GimbalAxis::ALL {
@@ -146,6 +162,8 @@ fn apply_field(
                 params::check_range(name, value, 1e-3, 1e3).map(|_| (cfg, None))
             }
             "max_stamp_jump_s" => params::check_range(name, value, 1e-3, 1e6).map(|_| (cfg, None)),
+            "max_gyro_age_s" => params::check_range(name, value, 0.0, 10.0).map(|_| (cfg, None)),
+            "start_ramp_s" => params::check_range(name, value, 0.0, 10.0).map(|_| (cfg, None)),
             _ => Ok((cfg, None)),
         };
     };
@@ -218,8 +236,11 @@ fn run() -> Result<(), NodeError> {
         })
         .collect();
 
-    let mut gyro =
-        node.subscription::<Imu>(topics::GYRO, Imu::TYPE_NAME, topics::loop_stream_reader())?;
+    let mut gyro = node.subscription::<Imu>(
+        topics::GYRO,
+        Imu::TYPE_NAME,
+        topics::loop_stream_reader(node.use_sim_time()),
+    )?;
     let mut rate_cmd = node.subscription::<Float64MultiArray>(
         topics::RATE_COMMAND,
         Float64MultiArray::TYPE_NAME,
@@ -227,9 +248,14 @@ fn run() -> Result<(), NodeError> {
     )?;
     let effort = node
         .publisher::<Float64MultiArray>(topics::EFFORT, topics::loop_stream(node.use_sim_time()))?;
+    let mut clock = NodeClock::new(&mut node)?;
     let mut waiter = Waiter::new()?;
     waiter.watch(&mut gyro)?;
     waiter.watch(&mut rate_cmd)?;
+    if let Some(s) = clock.subscription() {
+        waiter.watch(s)?;
+    }
+    let period_ns = (1e9 / cfg0.loop_rate_hz).round() as i64;
     node.info(&format!(
         "{} at {} Hz on {}: pan {} kp {}, tilt {} kp {}",
         loaded.name,
@@ -247,6 +273,7 @@ fn run() -> Result<(), NodeError> {
     let mut stale = false;
     let mut commands_refused = 0u64;
     let mut updates = 0u64;
+    let mut freshness = Freshness::default();
     let stale_timeout =
         |node: &RosNode| Duration::from_secs_f64(node.param_f64("stale_timeout_s").max(1e-3));
     while node.running() {
@@ -289,6 +316,19 @@ fn run() -> Result<(), NodeError> {
             while let Ok(Some(_)) = rate_cmd.take() {}
             target = [0.0; 2];
         }
+        // On sim time nothing can be judged fresh before the first /clock: the samples wait in
+        // the reader (the plant repeats /clock while it waits for a command).
+        let Some(now_ns) = clock.now_ns() else {
+            continue;
+        };
+        let max_age_ns = if clock.is_sim() {
+            period_ns / 2
+        } else {
+            match node.param_f64("max_gyro_age_s") {
+                s if s > 0.0 => (s * 1e9) as i64,
+                _ => i64::MAX,
+            }
+        };
         loop {
             let sample = match gyro.take() {
                 Ok(Some((imu, _))) => imu,
@@ -303,16 +343,41 @@ fn run() -> Result<(), NodeError> {
             let measured = [w.z, w.y]; // pan about z, tilt about y
             guard.set_max_jump(node.param_f64("max_stamp_jump_s"));
             guard.set_max_abs(node.param_f64("gyro_range_rad_s"));
+            // Judged against now as it was when the wait ended: a sample that arrived since is
+            // younger than that, not older.
+            if !freshness.admit(stamp, now_ns, max_age_ns) {
+                if freshness.stale.is_power_of_two() {
+                    node.warn(&format!(
+                        "gyro sample {:.1} ms old not acted on (history, or a late sample); {} so far",
+                        (now_ns - stamp) as f64 * 1e-6,
+                        freshness.stale
+                    ));
+                }
+                continue;
+            }
             if let Verdict::Refuse(_) = guard.admit(&node, "gyro sample", stamp, &measured) {
                 continue;
             }
+            // Real time always joins a running loop; lockstep does when its first fresh sample
+            // is not the simulation's first period.
+            let joined_running =
+                !clock.is_sim() || freshness.first_ns.is_some_and(|t| t > period_ns / 2);
+            let ramp = if joined_running {
+                start_ramp(
+                    stamp,
+                    freshness.first_ns.unwrap_or(stamp),
+                    node.param_f64("start_ramp_s"),
+                )
+            } else {
+                1.0
+            };
             last_gyro = Instant::now();
             if stale {
                 stale = false;
                 node.info("gyro back: loop closed again");
             }
             let torque: Vec<f64> = (0..2)
-                .map(|i| loops[i].update(target[i] - measured[i]))
+                .map(|i| loops[i].update(ramp * (target[i] - measured[i])))
                 .collect();
             if let Err(e) = effort.publish(Float64MultiArray::from_data(torque)) {
                 node.warn(&format!("effort publish failed: {e:?}"));
@@ -334,10 +399,41 @@ fn run() -> Result<(), NodeError> {
         }
     }
     node.info(&format!(
-        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands",
-        guard.refused()
+        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands; {} stale samples not acted on",
+        guard.refused(),
+        freshness.stale
     ));
     Ok(())
+}
+
+/// Which gyro samples are fresh enough to act on.
+#[derive(Debug, Default)]
+struct Freshness {
+    /// Stamp of the first fresh sample: where the start ramp begins.
+    first_ns: Option<i64>,
+    /// Samples not acted on for their age.
+    stale: u64,
+}
+
+impl Freshness {
+    /// Whether a sample stamped `stamp_ns` may be acted on at `now_ns`: at most `max_age_ns`
+    /// old. Samples stamped after now (another clock a little ahead) are taken.
+    fn admit(&mut self, stamp_ns: i64, now_ns: i64, max_age_ns: i64) -> bool {
+        if now_ns.saturating_sub(stamp_ns) > max_age_ns {
+            self.stale += 1;
+            return false;
+        }
+        self.first_ns.get_or_insert(stamp_ns);
+        true
+    }
+}
+
+/// The factor on the rate error `ramp_s` after joining a loop at `first_ns`: 0 → 1, linear.
+fn start_ramp(stamp_ns: i64, first_ns: i64, ramp_s: f64) -> f64 {
+    if ramp_s <= 0.0 {
+        return 1.0;
+    }
+    ((stamp_ns - first_ns) as f64 * 1e-9 / ramp_s).clamp(0.0, 1.0)
 }
 
 /// A rate command `[pan, tilt]` rad/s, finite and within `max_rad_s` on each axis.
@@ -378,6 +474,29 @@ mod tests {
                 .contains("[pan, tilt]")
         );
         assert!(check_rate_command(&[0.1, 0.1, 0.1], 1.0).is_err());
+    }
+
+    #[test]
+    fn only_fresh_samples_are_acted_on_and_the_ramp_starts_at_the_first() {
+        let mut f = Freshness::default();
+        let now = 10_000_000_000;
+        // Seconds of history a transient-local publisher kept: none of it.
+        for k in 0..2000 {
+            assert!(!f.admit(now - 2_000_000_000 + k * 1_000_000, now, 3_000_000));
+        }
+        assert_eq!(f.stale, 2000);
+        assert_eq!(f.first_ns, None);
+        assert!(f.admit(now - 2_999_999, now, 3_000_000));
+        assert!(
+            f.admit(now + 500_000, now, 3_000_000),
+            "a clock slightly ahead"
+        );
+        assert_eq!(f.first_ns, Some(now - 2_999_999));
+        assert!(!f.admit(now - 1, now, 0), "sim time: older than /clock");
+        assert_eq!(start_ramp(0, 0, 0.1), 0.0);
+        assert!((start_ramp(50_000_000, 0, 0.1) - 0.5).abs() < 1e-12);
+        assert_eq!(start_ramp(500_000_000, 0, 0.1), 1.0);
+        assert_eq!(start_ramp(0, 0, 0.0), 1.0);
     }
 
     fn paper() -> GimbalConfig {

@@ -49,7 +49,7 @@ pub fn loop_reader<M: serde::de::DeserializeOwned + 'static>(
         name,
         package,
         type_name,
-        &eots_nodes::topics::loop_stream_reader(),
+        &eots_nodes::topics::loop_stream_reader(false),
     );
     node.create_subscription::<M>(&t, None).unwrap()
 }

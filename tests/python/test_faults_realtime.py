@@ -1,0 +1,483 @@
+"""Faults around a running real-time suite, as a drone crew would cause them (issue 10), each
+measured against a fault-free run of the same launch config made in this module:
+
+(a) an extra reliable subscriber of /gimbal/gyro -- one of ours, one rclpy -- SIGKILLed mid-run:
+    the gyro keeps flowing to everyone else and the LOS is unchanged;
+(b) the controller SIGKILLed and restarted: no slew, no command at the limit, LOS back in 1 s;
+(c) the recorder SIGKILLed and restarted: nothing recorded before the kill is lost;
+(d) the launcher SIGKILLed: every node gone within 2 s, their files finished;
+(e) a full disk: the recording stops with one line, stabilization runs to the end, and the run
+    report is complete or the run fails loudly.
+
+Every run lasts long enough after its fault to see a stall that starts late: a dead reliable
+reader used to stall the gyro 8.2 s after the kill, until its lease expired (20 s for rclpy,
+50 s for a RustDDS peer). Each prints the figures it measured (pytest -s shows them).
+"""
+import json
+import math
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from nodes_helpers import ROOT, _DIE_WITH_US, eots_bin, node_bin
+
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("isolated_netns")]
+
+ROBUST_CONFIG = pathlib.Path(__file__).resolve().parent / "data" / "robust_gimbal.yaml"
+TORQUE_LIMIT_NM = 0.5  # both axes of robust_gimbal.yaml
+DURATION_S = 30.0
+# Faults start here (wall s after the launcher started): the loop has settled by then.
+FAULT_AT_S = 7.0
+# Window the LOS is compared over: from the fault to the end.
+SETTLE_S = 5.0
+
+
+def launch_config(tmp, *, recorder_restart=False, bag_dir=None):
+    """The repository's real-time launch config on the delay-tolerant gimbal, the loop nodes
+    under SCHED_FIFO (as on a gimbal computer), optionally a restartable recorder and a bag
+    folder of its own."""
+    text = (ROOT / "launch_configs" / "realtime_launch.yaml").read_text()
+    text = text.replace("gimbal_config: paper.yaml", f"gimbal_config: {ROBUST_CONFIG}")
+    for exe in ("stabilization_controller", "gimbal_plant"):
+        old = f"  - executable: {exe}\n    restart: on-failure\n    max_restarts: 3\n"
+        assert old in text, exe
+        text = text.replace(old, old + "    parameters:\n      realtime_priority: 50\n")
+    old = "  - executable: los_analyzer\n    restart: never\n"
+    text = text.replace(old, old + f"    parameters:\n      settle_s: {SETTLE_S}\n")
+    if recorder_restart:
+        topics = "[/gimbal/gyro, /gimbal/joint_states, /gimbal/effort_command, /gimbal/los_error]"
+        text += ("  - executable: recorder\n    restart: on-failure\n    max_restarts: 3\n"
+                 f"    parameters:\n      topics: {topics}\n")
+    if bag_dir is not None:
+        text = text.replace("  out_dir: ../bags\n", f"  out_dir: ../bags\n  bag_dir: {bag_dir}\n")
+        assert "bag_dir" in text
+    path = pathlib.Path(tmp) / "launch.yaml"
+    path.write_text(text)
+    return path
+
+
+class Launch:
+    """`eots launch CONFIG --json` in the background; `finish()` gives (rc, report, stderr)."""
+
+    def __init__(self, cfg, out_dir, domain_id, duration_s=DURATION_S, prefix=()):
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        self.out_dir = pathlib.Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.stderr_path = self.out_dir / "launch.stderr"
+        self.stdout_path = self.out_dir / "launch.stdout"
+        with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
+            self.proc = subprocess.Popen(
+                [*_DIE_WITH_US, *prefix, str(eots_bin()), "launch", str(cfg), "--duration",
+                 str(duration_s), "--out-dir", str(self.out_dir), "--json"],
+                stdin=subprocess.DEVNULL, stdout=out, stderr=err, env=env,
+                start_new_session=True)
+        self.t0 = time.time()
+
+    def sleep_until(self, t_s):
+        time.sleep(max(0.0, self.t0 + t_s - time.time()))
+
+    def children(self):
+        """{comm: pid} of the launcher's children (comm is truncated to 15 characters)."""
+        return children_of(self.launcher_pid())
+
+    def launcher_pid(self):
+        # With setpriv or unshare in front, the launcher is the exec'd process itself or its
+        # only child.
+        kids = children_of(self.proc.pid)
+        return kids.get("eots", self.proc.pid)
+
+    def kill_child(self, comm):
+        deadline = time.time() + 20
+        while time.time() < deadline:
+            pid = self.children().get(comm)
+            if pid:
+                t = time.time()
+                os.kill(pid, signal.SIGKILL)
+                return t
+            time.sleep(0.05)
+        raise AssertionError(f"no {comm} child of the launcher: {self.children()}")
+
+    def finish(self, timeout=DURATION_S + 90):
+        try:
+            rc = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            raise AssertionError(f"eots launch still running after {timeout} s:\n"
+                                 f"{self.stderr()[-4000:]}")
+        out = self.stdout_path.read_text()
+        report = json.loads(out) if out.strip() else None
+        return rc, report, self.stderr()
+
+    def stderr(self):
+        return self.stderr_path.read_text(errors="replace")
+
+
+def children_of(parent):
+    out = {}
+    for entry in pathlib.Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        comm = stat[stat.index("(") + 1:stat.rindex(")")]
+        ppid = int(stat[stat.rindex(")") + 2:].split()[1])
+        if ppid == parent:
+            out[comm] = int(entry.name)
+    return out
+
+
+def pid_alive(pid):
+    try:
+        stat = pathlib.Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2] != "Z"
+
+
+def bag_files(report):
+    """The bag's storage files in the order metadata.yaml lists them."""
+    import yaml
+
+    folder = pathlib.Path(report["bag_files"][0]).parent
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return [folder / f for f in meta["relative_file_paths"]], meta
+
+
+def messages(files, topic=None):
+    """(topic, log_time ns, publish_time ns, data bytes) of every message in `files`."""
+    out = []
+    for f in files:
+        with open(f, "rb") as fh:
+            for schema, channel, msg in make_reader(fh).iter_messages(
+                    topics=None if topic is None else [topic]):
+                out.append((channel.topic, msg.log_time, msg.publish_time, bytes(msg.data)))
+    return out
+
+
+def decoded(files, topic):
+    """(log_time s, decoded message) of `topic`, in log-time order."""
+    dec = DecoderFactory()
+    out = []
+    for f in files:
+        with open(f, "rb") as fh:
+            for schema, channel, msg in make_reader(fh).iter_messages(topics=[topic]):
+                d = dec.decoder_for(channel.message_encoding, schema)
+                out.append((msg.log_time * 1e-9, d(msg.data)))
+    out.sort(key=lambda x: x[0])
+    return out
+
+
+def max_gap_s(times, t_from, t_to):
+    t = np.asarray([x for x in times if t_from <= x <= t_to])
+    assert len(t) > 100, f"only {len(t)} samples in [{t_from}, {t_to}]"
+    return float(np.max(np.diff(t)))
+
+
+def los_rms(report):
+    return {a: report["summary"]["axes"][a]["los_rms_urad"] for a in ("pan", "tilt")}
+
+
+def windowed_jitter_urad(times, values, t_from, t_to, window_s=0.5):
+    """RMS of the LOS angle in each `window_s` window, its quadratic trend removed (what a
+    tracker would hold): jitter as it is at that moment, not smeared by a high-pass filter's
+    memory of an earlier transient."""
+    t = np.asarray(times)
+    v = np.asarray(values)
+    out = []
+    start = t_from
+    while start + window_s <= t_to:
+        m = (t >= start) & (t < start + window_s)
+        if m.sum() > 50:
+            tt = t[m] - start
+            fit = np.polyval(np.polyfit(tt, v[m], 2), tt)
+            out.append((start, float(np.sqrt(np.mean((v[m] - fit) ** 2)) * 1e6)))
+        start += window_s
+    return out
+
+
+def assert_completed(rc, report, stderr, what):
+    assert report is not None, f"{what}: no report on stdout (rc {rc}):\n{stderr[-4000:]}"
+    faults = [i for i in report["incidents"] if i["fault"]]
+    assert rc == 0 and report["outcome"] == "completed" and not faults, (
+        f"{what}: rc {rc}, outcome {report['outcome']}, faults {faults}\n{stderr[-3000:]}")
+
+
+@pytest.fixture(scope="module")
+def baseline(tmp_path_factory):
+    """The fault-free run every fault is compared with."""
+    from nodes_helpers import next_domain_id
+
+    tmp = tmp_path_factory.mktemp("baseline")
+    run = Launch(launch_config(tmp), tmp / "runs", next_domain_id())
+    rc, report, stderr = run.finish()
+    assert_completed(rc, report, stderr, "fault-free run")
+    files, _ = bag_files(report)
+    t0 = run.t0
+    gyro_t = [m[1] * 1e-9 - t0 for m in messages(files, "/gimbal/gyro")]
+    effort_t = [m[1] * 1e-9 - t0 for m in messages(files, "/gimbal/effort_command")]
+    gyro = decoded(files, "/gimbal/gyro")
+    los = decoded(files, "/gimbal/los_error")
+    b = {
+        "report": report,
+        "gyro_gap_s": max_gap_s(gyro_t, FAULT_AT_S, DURATION_S - 1.0),
+        "effort_gap_s": max_gap_s(effort_t, FAULT_AT_S, DURATION_S - 1.0),
+        "max_rate_rad_s": max(max(abs(m.angular_velocity.z), abs(m.angular_velocity.y))
+                              for _, m in gyro),
+        "jitter": {axis: windowed_jitter_urad([t - t0 for t, _ in los],
+                                              [getattr(m, f"{axis}_rad") for _, m in los],
+                                              FAULT_AT_S, DURATION_S - 1.0)
+                   for axis in ("pan", "tilt")},
+    }
+    print(f"\nfault-free run: LOS {los_rms(report)} µrad, largest gyro gap "
+          f"{b['gyro_gap_s'] * 1e3:.1f} ms, effort gap {b['effort_gap_s'] * 1e3:.1f} ms, "
+          f"largest payload rate {b['max_rate_rad_s']:.4f} rad/s")
+    return b
+
+
+def rclpy_subscriber(domain_id, log):
+    """A plain rclpy subscriber of /gimbal/gyro with the default (reliable) QoS, in its own
+    process, as `ros2 topic echo` would be."""
+    script = (
+        "import rclpy\n"
+        "from sensor_msgs.msg import Imu\n"
+        "rclpy.init()\n"
+        "n = rclpy.create_node('gyro_echo')\n"
+        "count = [0]\n"
+        "def cb(m):\n"
+        "    count[0] += 1\n"
+        "    if count[0] == 1: print('first sample', flush=True)\n"
+        "n.create_subscription(Imu, '/gimbal/gyro', cb, 10)\n"
+        "rclpy.spin(n)\n")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.Popen([*_DIE_WITH_US, sys.executable, "-c", script], env=env,
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def our_subscriber(domain_id, path, log):
+    """A second recorder of /gimbal/gyro under another node name: one of our reliable readers."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.Popen(
+        [*_DIE_WITH_US, str(node_bin("recorder")), "--ros-args", "-r", "__node:=stray_recorder",
+         "-p", "topics:=[/gimbal/gyro]", "-p", f"path:={path}"],
+        env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+# ---- (a) ----
+
+@pytest.mark.parametrize("kind", ["ours", "rclpy"])
+def test_a_dead_reliable_subscriber_does_not_stall_the_gyro(tmp_path, ros_domain_id, baseline,
+                                                              kind):
+    run = Launch(launch_config(tmp_path), tmp_path / "runs", ros_domain_id)
+    run.sleep_until(FAULT_AT_S - 3.0)
+    with open(tmp_path / "stray.log", "wb") as log:
+        stray = (our_subscriber(ros_domain_id, tmp_path / "stray" / "x.mcap", log)
+                 if kind == "ours" else rclpy_subscriber(ros_domain_id, log))
+        run.sleep_until(FAULT_AT_S)
+        assert stray.poll() is None, (tmp_path / "stray.log").read_text()
+        killed = time.time() - run.t0
+        stray.kill()
+        stray.wait()
+    rc, report, stderr = run.finish()
+    stray_log = (tmp_path / "stray.log").read_text(errors="replace")
+    if kind == "rclpy":
+        assert "first sample" in stray_log, f"the rclpy subscriber got no gyro:\n{stray_log}"
+    assert_completed(rc, report, stderr, f"run with a killed {kind} subscriber")
+    files, _ = bag_files(report)
+    gyro_t = [m[1] * 1e-9 - run.t0 for m in messages(files, "/gimbal/gyro")]
+    effort_t = [m[1] * 1e-9 - run.t0 for m in messages(files, "/gimbal/effort_command")]
+    gyro_gap = max_gap_s(gyro_t, killed, DURATION_S - 1.0)
+    effort_gap = max_gap_s(effort_t, killed, DURATION_S - 1.0)
+    los, ref = los_rms(report), los_rms(baseline["report"])
+    print(f"\n{kind} subscriber killed at {killed:.2f} s: largest gyro gap after it "
+          f"{gyro_gap * 1e3:.1f} ms (fault-free {baseline['gyro_gap_s'] * 1e3:.1f} ms), effort "
+          f"gap {effort_gap * 1e3:.1f} ms (fault-free {baseline['effort_gap_s'] * 1e3:.1f} ms), "
+          f"LOS {los} µrad (fault-free {ref})")
+    assert gyro_gap <= baseline["gyro_gap_s"] + 0.010, f"gyro stalled {gyro_gap * 1e3:.1f} ms"
+    assert effort_gap <= baseline["effort_gap_s"] + 0.010, (
+        f"effort stalled {effort_gap * 1e3:.1f} ms")
+    for axis in ("pan", "tilt"):
+        assert abs(los[axis] - ref[axis]) <= 0.2 * ref[axis], f"{axis}: {los} vs {ref}"
+
+
+# ---- (b) ----
+
+def test_b_restarted_controller_does_not_slew_the_gimbal(tmp_path, ros_domain_id, baseline):
+    run = Launch(launch_config(tmp_path), tmp_path / "runs", ros_domain_id)
+    run.sleep_until(FAULT_AT_S)
+    killed = run.kill_child("stabilization_c") - run.t0
+    rc, report, stderr = run.finish()
+    assert report is not None, stderr[-4000:]
+    # The kill is a fault, the restart a note; the run is degraded, not failed.
+    assert report["outcome"] == "degraded" and rc != 0, (rc, report["outcome"], stderr[-3000:])
+    whats = [i["what"] for i in report["incidents"]]
+    assert any("restarted (1 of 3)" in w for w in whats), whats
+    files, _ = bag_files(report)
+    efforts = decoded(files, "/gimbal/effort_command")
+    back = [t - run.t0 for t, _ in efforts if t - run.t0 > killed + 0.05]
+    assert back, "no effort command after the restart"
+    restarted = back[0]
+    peak_u = max(max(abs(x) for x in m.data) for _, m in efforts)
+    gyro = decoded(files, "/gimbal/gyro")
+    peak_rate = max(max(abs(m.angular_velocity.z), abs(m.angular_velocity.y)) for _, m in gyro)
+    los = decoded(files, "/gimbal/los_error")
+    lt = [t - run.t0 for t, _ in los]
+    after = restarted + 1.0
+    ref_jitter = baseline["jitter"]
+    worst = {}
+    for axis in ("pan", "tilt"):
+        jit = windowed_jitter_urad(lt, [getattr(m, f"{axis}_rad") for _, m in los], after,
+                                   DURATION_S - 1.0)
+        ref = np.median([j for _, j in ref_jitter[axis]])
+        worst[axis] = (max(j for _, j in jit), float(ref))
+    print(f"\ncontroller killed at {killed:.2f} s, commands again at {restarted:.2f} s; largest "
+          f"payload rate {peak_rate:.4f} rad/s (fault-free {baseline['max_rate_rad_s']:.4f}); "
+          f"largest command {peak_u:.4f} N·m (limit {TORQUE_LIMIT_NM}); from 1 s after the "
+          f"restart, worst 0.5 s LOS jitter vs fault-free median (µrad): {worst}")
+    assert peak_rate <= baseline["max_rate_rad_s"] + 0.5, f"slewed at {peak_rate} rad/s"
+    assert peak_u < TORQUE_LIMIT_NM * (1 - 1e-9), f"a command reached the limit: {peak_u}"
+    for axis, (w, ref) in worst.items():
+        assert w <= 1.2 * ref, f"{axis}: jitter {w:.1f} µrad 1 s after the restart, {ref:.1f}"
+
+
+# ---- (c) ----
+
+def test_c_restarted_recorder_keeps_what_was_recorded(tmp_path, ros_domain_id):
+    run = Launch(launch_config(tmp_path, recorder_restart=True), tmp_path / "runs",
+                 ros_domain_id, duration_s=20.0)
+    run.sleep_until(FAULT_AT_S)
+    # The launcher is held while its recorder dies, so the file is copied as the kill left it,
+    # before any restart could touch it.
+    launcher = run.launcher_pid()
+    os.kill(launcher, signal.SIGSTOP)
+    try:
+        recorder = children_of(launcher)["recorder"]
+        os.kill(recorder, signal.SIGKILL)
+        deadline = time.time() + 5
+        while pid_alive(recorder) and time.time() < deadline:
+            time.sleep(0.01)
+        partials = sorted(pathlib.Path(tmp_path / "runs").glob("run-*/*.mcap.partial"))
+        assert len(partials) == 1, partials
+        snapshot = tmp_path / "at-kill.mcap.partial"
+        shutil.copy(partials[0], snapshot)
+    finally:
+        os.kill(launcher, signal.SIGCONT)
+    rc, report, stderr = run.finish()
+    assert report is not None, stderr[-4000:]
+    whats = [i["what"] for i in report["incidents"]]
+    assert any("restarted (1 of 3)" in w for w in whats), whats
+    # What the kill left, as `eots bag recover` saves it: every complete chunk.
+    saved = tmp_path / "at-kill.mcap"
+    r = subprocess.run([str(eots_bin()), "bag", "recover", str(snapshot), "--out", str(saved),
+                        "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    before = messages([saved])
+    files, meta = bag_files(report)
+    final = set(messages(files))
+    missing = [m for m in before if m not in final]
+    print(f"\nrecorder killed at {FAULT_AT_S} s: {len(before)} messages in its file then, "
+          f"{len(missing)} of them missing at the end; the bag has {len(files)} files "
+          f"({[f.name for f in files]}), {len(final)} messages")
+    assert len(before) > 1000, len(before)
+    assert not missing, f"{len(missing)} recorded messages lost, first {missing[0][:3]}"
+    assert len(files) >= 2, "the restarted recorder went on in a new file"
+    assert meta["message_count"] == sum(1 for _ in messages(files)), meta["message_count"]
+    # And it recorded after the restart too.
+    last = max(m[1] for m in final) * 1e-9 - run.t0
+    assert last > 15.0, f"nothing recorded after {last:.1f} s"
+
+
+# ---- (d) ----
+
+def test_d_killed_launcher_takes_its_nodes_along(tmp_path, ros_domain_id):
+    run = Launch(launch_config(tmp_path), tmp_path / "runs", ros_domain_id)
+    run.sleep_until(FAULT_AT_S)
+    launcher = run.launcher_pid()
+    nodes = children_of(launcher)
+    assert {"gimbal_plant", "recorder", "los_analyzer"} <= set(nodes), nodes
+    os.kill(launcher, signal.SIGKILL)
+    t_kill = time.time()
+    gone_at = {}
+    while time.time() < t_kill + 10 and len(gone_at) < len(nodes):
+        for comm, pid in nodes.items():
+            if comm not in gone_at and not pid_alive(pid):
+                gone_at[comm] = time.time() - t_kill
+        time.sleep(0.01)
+    run.proc.wait(10)
+    print(f"\nlauncher SIGKILLed: nodes gone after (s) {gone_at}")
+    assert set(gone_at) == set(nodes), f"still running 10 s later: {set(nodes) - set(gone_at)}"
+    assert max(gone_at.values()) <= 2.0, gone_at
+    run_dir = next(pathlib.Path(tmp_path / "runs").glob("run-*"))
+    # Their files are finished: the bag complete (summary and metadata), the plant's stats.
+    assert (run_dir / "run.mcap").is_file(), sorted(p.name for p in run_dir.iterdir())
+    assert not list(run_dir.glob("*.partial")), sorted(p.name for p in run_dir.iterdir())
+    with open(run_dir / "run.mcap", "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None and summary.statistics.message_count > 1000
+    assert (run_dir / "metadata.yaml").is_file()
+    assert (run_dir / "gimbal_plant.stats.json").is_file()
+    assert (run_dir / "summary.json").is_file()
+
+
+# ---- (e) ----
+
+def tmpfs_prefix(mount_point, size):
+    """Runs the command in a mount namespace of its own with a `size` tmpfs at mount_point."""
+    pathlib.Path(mount_point).mkdir(parents=True, exist_ok=True)
+    flags = "-m" if os.geteuid() == 0 else "-rm"
+    return ("unshare", flags, "--", "sh", "-c",
+            f'mount -t tmpfs -o size={size} tmpfs "{mount_point}" && exec "$@"', "sh")
+
+
+def test_e_full_bag_disk_stops_the_recording_not_the_loop(tmp_path, ros_domain_id, baseline):
+    disk = tmp_path / "small-disk"
+    cfg = launch_config(tmp_path, bag_dir=disk)
+    run = Launch(cfg, tmp_path / "runs", ros_domain_id, duration_s=20.0,
+                 prefix=tmpfs_prefix(disk, "768k"))
+    rc, report, stderr = run.finish()
+    assert report is not None, stderr[-4000:]
+    faults = [i for i in report["incidents"] if i["fault"]]
+    print(f"\nbag on a 768 KiB disk: rc {rc}, outcome {report['outcome']}, faults "
+          f"{[(round(i['t_s'], 2), i['node'], i['what']) for i in faults]}")
+    assert rc != 0 and report["outcome"] == "degraded", (rc, report["outcome"])
+    assert any(i["node"] == "recorder" and "No space left on device" in i["what"]
+               for i in faults), faults
+    assert any("recording stopped; the loop runs on" in i["what"] for i in faults), faults
+    # Only the recording was hurt: the loop never opened and ran to the end.
+    assert all(i["node"] == "recorder" for i in faults), faults
+    samples = report["summary"]["axes"]["pan"]["samples"]
+    assert samples >= (20.0 - SETTLE_S - 1.5) * 1000, samples
+    los, ref = los_rms(report), los_rms(baseline["report"])
+    for axis in ("pan", "tilt"):
+        assert abs(los[axis] - ref[axis]) <= 0.2 * ref[axis], f"{axis}: {los} vs {ref}"
+    # One line says why the launcher exits non-zero; launch.json is the report, complete.
+    last = stderr.strip().splitlines()[-1]
+    assert "the run completed with" in last and "fault" in last, last
+    kept = json.loads((pathlib.Path(report["run_dir"]) / "launch.json").read_text())
+    assert kept == report
+
+
+def test_e_full_run_disk_fails_the_run_loudly(tmp_path, ros_domain_id):
+    disk = tmp_path / "runs"
+    run = Launch(launch_config(tmp_path), disk, ros_domain_id, duration_s=15.0,
+                 prefix=tmpfs_prefix(disk, "512k"))
+    rc, report, stderr = run.finish()
+    last = stderr.strip().splitlines()[-1] if stderr.strip() else ""
+    print(f"\nrun folder on a 512 KiB disk: rc {rc}, last line: {last}")
+    assert rc != 0, "a run whose folder filled up exited 0"
+    assert report is not None, "the report must still reach stdout"
+    assert "No space left on device" in stderr, stderr[-3000:]
+    assert last.startswith("eots: error:") or "error" in last, last
