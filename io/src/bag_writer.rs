@@ -31,7 +31,7 @@ use mcap::{Compression, WriteOptions};
 use crate::WriteError;
 use crate::csv_writer::partial_path;
 use crate::qos::OfferedQos;
-use crate::recover::seal_in_place;
+use crate::recover::{holds_a_chunk, seal_in_place};
 use crate::rosbag2_metadata::{self, BagDescription, FileEntry, TopicEntry};
 
 /// How chunks are compressed.
@@ -171,7 +171,10 @@ pub struct BagSummary {
 ///
 /// Once a write fails for lack of space or a file-size limit, every later write fails too,
 /// and `finish` closes the file at its last complete chunk and reports
-/// [`WriteError::StoppedEarly`]: the bag holds everything before, readable.
+/// [`WriteError::StoppedEarly`]: the bag holds everything before, readable. If no message had
+/// reached the file, it is removed instead ([`WriteError::NothingWritten`]). Dropped without
+/// `finish` after such a failure, the `.partial` file stays for `eots bag recover` only if it
+/// holds a complete chunk.
 ///
 /// Each topic's messages get sequence numbers 0, 1, 2... in the order written, across files.
 /// Log times need not be ordered (the MCAP index and the summary's time bounds cope), but must
@@ -344,7 +347,7 @@ impl BagWriter {
                 let _ = std::fs::remove_file(&partial);
                 return Err(WriteError::Mcap {
                     path,
-                    message: err.to_string(),
+                    message: with_causes(&err),
                 });
             }
         };
@@ -457,10 +460,19 @@ impl BagWriter {
             start_ns: None,
             end_ns: None,
         };
-        let file = self.file.as_mut().expect("checked above");
+        let Some(file) = self.file.as_mut() else {
+            return Err(WriteError::Finished { path });
+        };
         if let Err(err) = file.declare(&entry, &self.types) {
             if new_type {
                 self.types.remove(type_name);
+            }
+            if let WriteError::Failed { cause, .. } = &err {
+                // The file takes no more; `finish` closes it where it stands.
+                let cause = cause.clone();
+                if let Some(file) = self.file.take() {
+                    self.broken = Some(file.abandon(cause));
+                }
             }
             return Err(err);
         }
@@ -487,7 +499,7 @@ impl BagWriter {
             topic: self.topics[index].name.clone(),
             source,
         })?;
-        self.write_checked(index, log_time_ns, publish_time_ns, &data)
+        self.write_checked(index, log_time_ns, publish_time_ns, &data, None)
     }
 
     /// Writes an already serialized message: `cdr` must be the whole CDR buffer including the
@@ -500,7 +512,21 @@ impl BagWriter {
         cdr: &[u8],
     ) -> Result<(), WriteError> {
         let index = self.check(topic, log_time_ns, publish_time_ns)?;
-        self.write_checked(index, log_time_ns, publish_time_ns, cdr)
+        self.write_checked(index, log_time_ns, publish_time_ns, cdr, None)
+    }
+
+    /// Writes a message as another bag recorded it, with its own sequence number, so that the
+    /// copy is the message unchanged (`eots bag recover`). The topic's own numbering goes on.
+    pub(crate) fn write_recorded(
+        &mut self,
+        topic: TopicId,
+        log_time_ns: i64,
+        publish_time_ns: i64,
+        sequence: u32,
+        cdr: &[u8],
+    ) -> Result<(), WriteError> {
+        let index = self.check(topic, log_time_ns, publish_time_ns)?;
+        self.write_checked(index, log_time_ns, publish_time_ns, cdr, Some(sequence))
     }
 
     /// The index of `topic` once the writer is open, the topic ours and the times valid.
@@ -543,6 +569,7 @@ impl BagWriter {
         log_time_ns: i64,
         publish_time_ns: i64,
         data: &[u8],
+        recorded_sequence: Option<u32>,
     ) -> Result<(), WriteError> {
         if self.split_due(log_time_ns) {
             self.next_file()?;
@@ -557,7 +584,7 @@ impl BagWriter {
         let written = file.writer.write_to_known_channel(
             &MessageHeader {
                 channel_id: file.channel_ids[index],
-                sequence: topic.sequence,
+                sequence: recorded_sequence.unwrap_or(topic.sequence),
                 log_time: log_time_ns.unsigned_abs(),
                 publish_time: publish_time_ns.unsigned_abs(),
             },
@@ -571,7 +598,9 @@ impl BagWriter {
             }
             return Err(WriteError::Failed { path, cause });
         }
-        topic.sequence = topic.sequence.wrapping_add(1);
+        if recorded_sequence.is_none() {
+            topic.sequence = topic.sequence.wrapping_add(1);
+        }
         topic.message_count += 1;
         topic.start_ns = Some(topic.start_ns.map_or(log_time_ns, |s| s.min(log_time_ns)));
         topic.end_ns = Some(topic.end_ns.map_or(log_time_ns, |e| e.max(log_time_ns)));
@@ -669,7 +698,8 @@ impl BagWriter {
     ///
     /// If writing failed, or completing the file does, the file is cut back to its last
     /// complete chunk and closed there instead: [`WriteError::StoppedEarly`] says how many
-    /// messages it kept. Only when even that fails is the `.partial` file left, for
+    /// messages it kept, [`WriteError::NothingWritten`] that it kept none and was removed.
+    /// Only when even that fails is the `.partial` file left, for
     /// `eots bag recover`.
     pub fn finish(&mut self) -> Result<BagSummary, WriteError> {
         if let Some(file) = self.file.take() {
@@ -727,6 +757,28 @@ impl BagWriter {
                 });
             }
         };
+        let kept_in_file: u64 = sealed.messages.values().sum();
+        if kept_in_file == 0 {
+            // Nothing usable reached the file: leave no empty bag behind.
+            let _ = std::fs::remove_file(path);
+            sync_parent_dir(path);
+            for (index, topic) in self.topics.iter_mut().enumerate() {
+                let lost = counts.get(index).copied().unwrap_or(0);
+                topic.message_count = topic.message_count.saturating_sub(lost);
+            }
+            let metadata = if self.done.is_empty() {
+                None
+            } else {
+                self.write_metadata().err().map(|e| e.to_string())
+            };
+            return Err(WriteError::NothingWritten {
+                path: path.to_path_buf(),
+                cause,
+                lost: written,
+                earlier_files: self.done.len(),
+                metadata_error: metadata,
+            });
+        }
         let mut kept = 0;
         for (index, topic) in self.topics.iter_mut().enumerate() {
             let Some(&channel_id) = channel_ids.get(index) else {
@@ -835,9 +887,16 @@ impl OpenFile {
         topic: &Topic,
         types: &BTreeMap<String, TypeSchema>,
     ) -> Result<(), WriteError> {
-        let mcap_err = |err: mcap::McapError| WriteError::Mcap {
-            path: self.path.clone(),
-            message: err.to_string(),
+        // The I/O error inside (a full disk, a file-size limit) is only in its source.
+        let mcap_err = |err: mcap::McapError| match err {
+            mcap::McapError::Io(_) => WriteError::Failed {
+                path: self.path.clone(),
+                cause: with_causes(&err),
+            },
+            _ => WriteError::Mcap {
+                path: self.path.clone(),
+                message: with_causes(&err),
+            },
         };
         let schema_id = match self.schema_ids.get(&topic.type_name) {
             Some(&id) => id,
@@ -897,9 +956,24 @@ impl OpenFile {
     }
 }
 
+impl BagWriter {
+    /// Gives up on the bag: removes the file being written (or whose writing failed), so
+    /// nothing half-written is left. Files already completed stay, as metadata.yaml lists them.
+    /// Later calls fail with [`WriteError::Finished`].
+    pub fn discard(&mut self) {
+        if let Some(file) = self.file.take() {
+            let partial = file.partial.clone();
+            drop(file);
+            let _ = std::fs::remove_file(&partial);
+        }
+        if let Some(broken) = self.broken.take() {
+            let _ = std::fs::remove_file(&broken.partial);
+        }
+    }
+}
+
 impl Drop for BagWriter {
     fn drop(&mut self) {
-        // A broken file's `.partial` stays, for `eots bag recover`.
         if let Some(file) = self.file.take() {
             // Not finished: the mcap writer completes the partial file on drop, which we then
             // remove rather than leave something that looks like a whole recording. Files
@@ -907,6 +981,13 @@ impl Drop for BagWriter {
             let partial = file.partial.clone();
             drop(file);
             let _ = std::fs::remove_file(&partial);
+        }
+        // A broken file's `.partial` stays for `eots bag recover` if it holds a complete
+        // chunk; without one it holds nothing recoverable, only bytes that look like a bag.
+        if let Some(broken) = self.broken.take()
+            && !holds_a_chunk(&broken.partial)
+        {
+            let _ = std::fs::remove_file(&broken.partial);
         }
     }
 }

@@ -251,6 +251,22 @@ pub enum WriteError {
         lost: u64,
         metadata_error: Option<String>,
     },
+    /// A write failed before any message reached the file, so it was removed: an empty bag is
+    /// not left behind. Files of a split bag completed before it stay.
+    #[error(
+        "{}: writing failed ({cause}) before any message reached the file, so it was removed: \
+         {lost} messages lost{}{}",
+        path.display(),
+        if *earlier_files > 0 { format!("; the bag's {earlier_files} earlier files are complete") } else { String::new() },
+        metadata_error.as_ref().map(|e| format!(" (metadata.yaml not updated: {e})")).unwrap_or_default()
+    )]
+    NothingWritten {
+        path: PathBuf,
+        cause: String,
+        lost: u64,
+        earlier_files: usize,
+        metadata_error: Option<String>,
+    },
     /// After a failed write, the file could not even be closed where it stands.
     #[error(
         "{}: writing failed ({cause}) and the file could not be closed ({seal_error}); \

@@ -61,7 +61,7 @@ pub use bag_writer::{
     BagSummary, BagWriter, BagWriterOptions, ChunkCompression, FileSummary, SplitPolicy, TopicId,
     TopicSummary,
 };
-pub use csv_writer::write_rate_csv;
+pub use csv_writer::{write_file_atomically, write_rate_csv};
 pub use detect::detect_format;
 pub use error::{ReadError, ReadErrorKind, WriteError};
 pub use gimbal_config_file::{
@@ -70,7 +70,10 @@ pub use gimbal_config_file::{
 pub use guard::silence_parser_panics;
 pub use mcap_writer::ImuMcapWriter;
 pub use qos::{Durability, History, OFFERED_QOS_PROFILES, OfferedQos, Reliability};
-pub use recover::{RecoverError, RecoveryReport, recover_mcap};
+pub use recover::{
+    DropReason, Dropped, MAX_RECORD_BYTES, RecoverError, RecoverOptions, RecoveryReport,
+    recover_mcap, recover_mcap_with,
+};
 
 /// The kinds of input [`read_flight_log`] understands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]

@@ -15,8 +15,9 @@ use crate::qos::OfferedQos;
 ///
 /// The file is written as `<name>.partial` beside `path` and renamed to `path` by
 /// [`finish`](Self::finish), so `path` only ever holds a complete MCAP. Dropping the writer
-/// without `finish` (an error, a panic) deletes the partial file: nothing claims to be a bag
-/// that is not. If the process is killed, the `.partial` file stays, named as what it is.
+/// without `finish` (an error, a panic, a failed write) deletes the partial file: nothing
+/// claims to be a bag that is not. If the process is killed, the `.partial` file stays, named
+/// as what it is.
 pub struct ImuMcapWriter {
     bag: BagWriter,
     topic: TopicId,
@@ -71,8 +72,16 @@ impl ImuMcapWriter {
     }
 
     /// Completes the file (summary, footer), moves it to its final name and returns the number
-    /// of messages written. On error nothing is left at `path` or beside it.
+    /// of messages written. If writing failed, the file is closed at its last complete chunk
+    /// ([`WriteError::StoppedEarly`]), or removed when it holds no message.
     pub fn finish(mut self) -> Result<u64, WriteError> {
         self.bag.finish().map(|summary| summary.message_count)
+    }
+}
+
+impl Drop for ImuMcapWriter {
+    /// Not finished (an error, a panic): nothing is left, not even after a failed write.
+    fn drop(&mut self) {
+        self.bag.discard();
     }
 }
