@@ -73,6 +73,8 @@ fn read_experiment(path: &Path) -> Result<Experiment> {
     let mut kt = None;
     let mut records: Vec<RawRecord> = Vec::new();
     let mut header_seen = false;
+    // A UTF-8 byte order mark (spreadsheet tools write one) is not part of the first line.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     for (n, line) in text.lines().enumerate() {
         let line_no = n + 1;
         let line = line.trim();

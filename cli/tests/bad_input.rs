@@ -696,6 +696,56 @@ fn csv_bytes_that_are_not_text_are_refused() {
     assert_refused(&standardize(&p, &[]), &["binary.csv", "line"]);
 }
 
+/// Spreadsheet tools save CSV with a UTF-8 byte order mark. It used to reach the parser as part
+/// of the first field: a EuRoC file without a `#` header was refused quoting an invisible
+/// character, one with a header read its header as data, and `identify` refused its header.
+#[test]
+fn csv_with_a_utf8_bom_reads_as_without() {
+    let dir = scratch_dir("bad_csv_bom");
+    let plain = dir.join("plain.csv");
+    write_csv(&plain, 200.0, 120.0, |_, _, _| {});
+    let text = std::fs::read(&plain).unwrap();
+    let want = common::json(&standardize(&plain, &["--json"]));
+    // With the header line, and with the first data row right after the mark.
+    let first_row = text.iter().position(|&b| b == b'\n').unwrap() + 1;
+    for (label, body) in [("header", &text[..]), ("no_header", &text[first_row..])] {
+        let p = dir.join(format!("bom_{label}.csv"));
+        let mut bytes = b"\xEF\xBB\xBF".to_vec();
+        bytes.extend_from_slice(body);
+        std::fs::write(&p, &bytes).unwrap();
+        let got = common::json(&standardize(&p, &["--json"]));
+        assert_eq!(got["samples"], want["samples"], "{label}");
+        assert_eq!(got["axes"], want["axes"], "{label}");
+    }
+    // A mark elsewhere is still refused, and the error shows it escaped, not invisible.
+    let p = dir.join("bom_inside.csv");
+    let mut bytes = text[..first_row].to_vec();
+    bytes.extend_from_slice(b"\xEF\xBB\xBF");
+    bytes.extend_from_slice(&text[first_row..]);
+    std::fs::write(&p, &bytes).unwrap();
+    let err = assert_refused(
+        &standardize(&p, &[]),
+        &["bom_inside.csv", "line 2", "\\u{feff}"],
+    );
+    assert!(!err.contains('\u{feff}'), "{err}");
+    // `eots identify` reads its experiment CSV the same way.
+    let exp = dir.join("experiment.csv");
+    common::json(&[
+        "identify".as_ref(),
+        "--generate".as_ref(),
+        exp.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    let want = common::json(&["identify".as_ref(), exp.as_os_str(), "--json".as_ref()]);
+    let bom = dir.join("experiment_bom.csv");
+    let mut bytes = b"\xEF\xBB\xBF".to_vec();
+    bytes.extend(std::fs::read(&exp).unwrap());
+    std::fs::write(&bom, &bytes).unwrap();
+    let mut got = common::json(&["identify".as_ref(), bom.as_os_str(), "--json".as_ref()]);
+    got["experiment"] = want["experiment"].clone();
+    assert_eq!(got, want);
+}
+
 #[test]
 fn csv_of_another_layout_is_refused() {
     // `eots simulate --out run.csv` writes seconds as floats: not a EuRoC IMU file.
@@ -855,6 +905,78 @@ fn ulog_without_the_gyro_stream_or_of_another_type_is_refused() {
     );
     std::fs::write(&p, bytes).unwrap();
     assert_refused(&standardize(&p, &[]), &["int_gyro.ulg", "sensor_combined"]);
+}
+
+/// `eots args` with its address space limited to 2 GiB (RLIMIT_AS), as on a companion
+/// computer with a memory limit: an allocation beyond it aborts the process.
+fn eots_memory_limited(args: &[String]) -> std::process::Output {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_eots"));
+    child.args(args);
+    // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        child.pre_exec(|| {
+            let limit = libc::rlimit {
+                rlim_cur: 2 << 30,
+                rlim_max: 2 << 30,
+            };
+            if libc::setrlimit(libc::RLIMIT_AS, &limit) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    child.output().expect("run eots")
+}
+
+/// A format line may state any array length; the ULog parser reserved it: `float[4294967295]`
+/// asked for 17 GB, an abort under a memory limit. No message holds more than 65535 bytes,
+/// so such a format is refused, naming the field, before any allocation.
+#[test]
+fn ulog_arrays_larger_than_a_message_are_refused() {
+    let dir = scratch_dir("bad_ulog_array");
+    for (label, format) in [
+        (
+            "u32max",
+            "sensor_combined:uint64_t timestamp;float[4294967295] gyro_rad;",
+        ),
+        (
+            "just_over",
+            "sensor_combined:uint64_t timestamp;float[16384] gyro_rad;",
+        ),
+        (
+            "fields",
+            "sensor_combined:uint64_t timestamp;float[3] gyro_rad;double[8000] a;double[8000] b;",
+        ),
+    ] {
+        let p = dir.join(format!("{label}.ulg"));
+        let bytes = ulog_bytes(format, 100, |i| {
+            sensor_combined((stamp_ns(i, 200.0) / 1000) as u64, gyro_f32(i, 200.0))
+        });
+        std::fs::write(&p, bytes).unwrap();
+        assert_one_error_line(
+            &eots_memory_limited(&standardize(&p, &[])),
+            "eots: error: ",
+            &[
+                &name(&p),
+                "sensor_combined",
+                "more than a ULog message holds",
+            ],
+        );
+    }
+    // The largest array a message can hold is read as usual (and then is the wrong layout).
+    let p = dir.join("largest.ulg");
+    let bytes = ulog_bytes(
+        "sensor_combined:uint64_t timestamp;float[16381] gyro_rad;",
+        10,
+        |i| {
+            let mut d = ((stamp_ns(i, 200.0) / 1000) as u64).to_le_bytes().to_vec();
+            d.extend(vec![0u8; 16381 * 4]);
+            d
+        },
+    );
+    std::fs::write(&p, bytes).unwrap();
+    assert_refused(&standardize(&p, &[]), &["largest.ulg", "16381 values"]);
 }
 
 #[test]

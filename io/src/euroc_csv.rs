@@ -16,6 +16,9 @@ use crate::detect::io_error;
 use crate::progress::Progress;
 use crate::{ReadError, ReadErrorKind, ReadSeries};
 
+/// The UTF-8 byte order mark, which some tools write at the start of a text file.
+const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
 pub(crate) fn read(path: &Path, progress: &mut Progress) -> Result<ReadSeries, ReadError> {
     let file = File::open(path).map_err(|err| io_error(path, err))?;
     let file_len = file.metadata().map_err(|err| io_error(path, err))?.len();
@@ -38,6 +41,10 @@ pub(crate) fn read(path: &Path, progress: &mut Progress) -> Result<ReadSeries, R
         }
         line_no += 1;
         bytes_done += n as u64;
+        // Spreadsheet tools save CSV with a UTF-8 byte order mark: it is not part of the text.
+        if line_no == 1 && line.starts_with(UTF8_BOM) {
+            line.drain(..UTF8_BOM.len());
+        }
         if line.last() != Some(&b'\n') {
             if line.iter().all(u8::is_ascii_whitespace) {
                 break;
@@ -93,14 +100,17 @@ fn parse_row(text: &str) -> Result<(i64, [f64; 3]), String> {
     for (slot, name) in raw.iter_mut().zip(names) {
         *slot = next(name)?;
     }
-    let t_ns = t_field
-        .parse::<i64>()
-        .map_err(|_| format!("timestamp '{t_field}' is not an integer number of nanoseconds"))?;
+    let t_ns = t_field.parse::<i64>().map_err(|_| {
+        format!(
+            "timestamp '{}' is not an integer number of nanoseconds",
+            t_field.escape_debug()
+        )
+    })?;
     let mut xyz = [0.0; 3];
     for ((value, field), name) in xyz.iter_mut().zip(raw).zip(names) {
         *value = field
             .parse::<f64>()
-            .map_err(|_| format!("{name} '{field}' is not a number"))?;
+            .map_err(|_| format!("{name} '{}' is not a number", field.escape_debug()))?;
     }
     Ok((t_ns, xyz))
 }

@@ -6,7 +6,7 @@
 //! it reads pass through [`Framing`], which hands it whole messages only and tells us whether
 //! the file ended on a message boundary (it also keeps `yule_log` from printing to stdout).
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::fs::File;
 use std::io::{self, BufReader, Read};
 use std::path::Path;
@@ -147,7 +147,11 @@ pub(crate) fn read(
         UlogTopic::SensorCombined => sensor_combined::items(source),
         UlogTopic::VehicleAngularVelocity => vehicle_angular_velocity::items(source),
     });
+    // A refused format ends the stream the parser sees, so it comes first.
     let cut = |end: &StreamEnd| {
+        if let Some(problem) = end.refused() {
+            return Some(fail(ReadErrorKind::Ulog(problem)));
+        }
         end.truncated_at().map(|at| {
             fail(ReadErrorKind::Ulog(format!(
                 "file ends inside a message at byte {at}: it is cut short"
@@ -223,13 +227,76 @@ pub(crate) fn read(
 
 /// Where a ULog byte stream ended, shared between the reader and whoever owns it.
 #[derive(Clone)]
-pub(crate) struct StreamEnd(Rc<Cell<Option<u64>>>);
+pub(crate) struct StreamEnd(Rc<EndState>);
+
+#[derive(Default)]
+pub(crate) struct EndState {
+    truncated_at: Cell<Option<u64>>,
+    refused: RefCell<Option<String>>,
+}
 
 impl StreamEnd {
     /// The offset where the file ended inside a message, if it did.
     pub fn truncated_at(&self) -> Option<u64> {
-        self.0.get()
+        self.0.truncated_at.get()
     }
+
+    /// Why the stream was ended at a format definition no ULog message could hold, if it was.
+    pub fn refused(&self) -> Option<String> {
+        self.0.refused.borrow().clone()
+    }
+}
+
+/// Most bytes a ULog message holds: its size is a u16.
+const MAX_MESSAGE_BYTES: u64 = u16::MAX as u64;
+
+/// What is wrong with a format definition (`name:type[n] field;...`, the body of an `F`
+/// message), if its arrays or its fields together need more bytes than any message can hold.
+/// `yule_log` reserves an array's stated length when it parses a message of the format, so
+/// `float[4294967295] gyro_rad` would reserve 17 GB: such a format is refused before it is
+/// parsed. Nested types count at least a byte per element.
+fn format_problem(definition: &[u8]) -> Option<String> {
+    let text = String::from_utf8_lossy(definition);
+    let (name, fields) = text.split_once(':')?;
+    let mut total: u64 = 0;
+    for field in fields.split(';').map(str::trim).filter(|f| !f.is_empty()) {
+        let (type_part, field_name) = field.split_once(char::is_whitespace).unwrap_or((field, ""));
+        let (base, count) = match type_part.split_once('[') {
+            Some((base, rest)) => {
+                let Ok(count) = rest.trim_end_matches(']').trim().parse::<u64>() else {
+                    continue; // not a number: the parser says what is wrong
+                };
+                (base, count)
+            }
+            None => (type_part, 1),
+        };
+        let element: u64 = match base {
+            "int8_t" | "uint8_t" | "bool" | "char" => 1,
+            "int16_t" | "uint16_t" => 2,
+            "int32_t" | "uint32_t" | "float" => 4,
+            "int64_t" | "uint64_t" | "double" => 8,
+            _ => 1,
+        };
+        let bytes = count.saturating_mul(element);
+        let shown = |s: &str| s.escape_debug().to_string();
+        if bytes > MAX_MESSAGE_BYTES {
+            return Some(format!(
+                "format '{}': field '{}' is {count} x {} ({bytes} bytes), more than a ULog \
+                 message holds ({MAX_MESSAGE_BYTES} bytes)",
+                shown(name),
+                shown(field_name.trim()),
+                shown(base)
+            ));
+        }
+        total = total.saturating_add(bytes);
+    }
+    (total > MAX_MESSAGE_BYTES).then(|| {
+        format!(
+            "format '{}' needs at least {total} bytes per message, more than a ULog message \
+             holds ({MAX_MESSAGE_BYTES} bytes)",
+            name.escape_debug()
+        )
+    })
 }
 
 /// Size of the ULog file header: 7 magic bytes, a version byte, a u64 start time.
@@ -260,7 +327,7 @@ pub(crate) struct Framing<R> {
 
 impl<R: Read> Framing<R> {
     pub fn new(inner: R) -> (Self, StreamEnd) {
-        let end = StreamEnd(Rc::new(Cell::new(None)));
+        let end = StreamEnd(Rc::new(EndState::default()));
         (
             Framing {
                 inner,
@@ -286,7 +353,7 @@ impl<R: Read> Framing<R> {
     fn fill(&mut self) -> io::Result<()> {
         self.message.clear();
         self.served = 0;
-        if self.end.truncated_at().is_some() {
+        if self.end.truncated_at().is_some() || self.end.refused().is_some() {
             return Ok(());
         }
         let complete = if !self.started {
@@ -299,6 +366,14 @@ impl<R: Read> Framing<R> {
                     let size = u64::from(u16::from_le_bytes([self.message[0], self.message[1]]));
                     let kind = self.message[2];
                     let complete = self.take(size)? == size;
+                    if complete
+                        && kind == b'F'
+                        && let Some(problem) = format_problem(&self.message[3..])
+                    {
+                        *self.end.0.refused.borrow_mut() = Some(problem);
+                        self.message.clear();
+                        return Ok(());
+                    }
                     if complete && (kind == b'F' || kind == b'A') {
                         rename_noisy(&mut self.message[3..]);
                     }
@@ -308,7 +383,7 @@ impl<R: Read> Framing<R> {
             }
         };
         if !complete {
-            self.end.0.set(Some(self.offset));
+            self.end.0.truncated_at.set(Some(self.offset));
             self.message.clear();
         }
         Ok(())
@@ -383,6 +458,40 @@ mod tests {
                 "cut at {cut}"
             );
         }
+    }
+
+    #[test]
+    fn formats_no_message_can_hold_are_refused() {
+        let ok = b"sensor_combined:uint64_t timestamp;float[3] gyro_rad;uint8_t[16383] pad;";
+        assert_eq!(format_problem(ok), None);
+        let huge =
+            format_problem(b"sensor_combined:uint64_t timestamp;float[4294967295] gyro_rad;")
+                .expect("refused");
+        assert!(
+            huge.contains("'gyro_rad'") && huge.contains("17179869180 bytes"),
+            "{huge}"
+        );
+        // Each field fits, together they do not.
+        let wide = format_problem(b"wide:double[8000] a;double[8000] b;").expect("refused");
+        assert!(wide.contains("128000 bytes"), "{wide}");
+        // A nested type counts a byte per element at least; u64 overflow saturates.
+        assert!(format_problem(b"n:other_t[70000] x;").is_some());
+        assert!(format_problem(b"n:uint64_t[18446744073709551615] x;").is_some());
+        // Not a number: left for the parser to refuse.
+        assert_eq!(format_problem(b"n:float[abc] x;"), None);
+        // The framing stops at such a format and says why.
+        let mut log = vec![0u8; 16];
+        let format = b"sensor_combined:uint64_t timestamp;float[4294967295] gyro_rad;";
+        log.extend((format.len() as u16).to_le_bytes());
+        log.push(b'F');
+        log.extend(format);
+        log.extend([2, 0, b'I', 0xaa, 0xbb]);
+        let (mut framed, end) = Framing::new(log.as_slice());
+        let mut seen = Vec::new();
+        framed.read_to_end(&mut seen).expect("in-memory read");
+        assert_eq!(seen, log[..16].to_vec());
+        assert!(end.refused().is_some());
+        assert_eq!(end.truncated_at(), None);
     }
 
     #[test]
