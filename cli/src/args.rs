@@ -48,7 +48,7 @@ pub struct InputArgs {
     /// An interval longer than this many sample periods is a time jump and is refused.
     #[arg(long, default_value_t = 5.0, value_parser = finite_at_least_one)]
     pub max_gap_periods: f64,
-    /// Relative timing jitter above which the log is resampled linearly to its median rate.
+    /// Relative timing jitter above which the log is resampled (band-limited) to its median rate.
     #[arg(long, default_value_t = 0.05, value_parser = finite_non_negative)]
     pub jitter_tolerance: f64,
 }

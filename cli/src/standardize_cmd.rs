@@ -3,13 +3,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use eots_core::combine::Combine;
 use eots_core::profile::{
     AxisProfile, DisturbanceProfile, PROFILE_FORMAT, PerAxis, ProfileAxes, ProfileSource, Units,
 };
-use eots_core::sampling::{UniformRecord, regularize};
+use eots_core::sampling::{ResampleResponse, UniformRecord, regularize, resampling_response};
 use eots_core::series::BodyAxis;
 use eots_core::standardize::{AxisAnalysis, StandardizeOptions, standardize_record};
 use eots_core::stats::rms;
@@ -53,6 +53,8 @@ pub struct AnalysedRecord {
     pub log: FlightLog,
     pub record: UniformRecord,
     pub axes: Vec<AxisAnalysis>,
+    /// When the record was resampled: what that does at the top of the analysed band.
+    pub resampling: Option<ResampleResponse>,
 }
 
 /// Everything `standardize` found, ready to print, plot or save.
@@ -67,6 +69,17 @@ pub struct Standardization {
     pub seed: u64,
     /// RMS of all raw samples of all inputs pooled, per axis.
     pub raw_rms_rad_s: PerAxis,
+}
+
+/// What a lossy resampling does at the top band, in one line.
+fn lossy_note(r: &ResampleResponse) -> String {
+    format!(
+        "irregular timing: resampling keeps {:.0} % of the power at {} Hz ({:+.1} dB, error {:.0} % of it), so the top bands are not what was flown; cut the irregular part with --from/--to",
+        100.0 * r.power_gain,
+        r.frequency_hz,
+        r.gain_db(),
+        100.0 * r.error_power_ratio
+    )
 }
 
 fn in_file(path: &Path) -> impl Fn(String) -> anyhow::Error + '_ {
@@ -92,7 +105,18 @@ pub fn standardize(
         let err = in_file(path);
         let record = regularize(&log.series, &policy).map_err(|e| err(e.to_string()))?;
         let axes = standardize_record(&record, opts).map_err(|e| err(e.to_string()))?;
-        records.push(AnalysedRecord { log, record, axes });
+        // Irregular timing costs content near the top band however it is resampled (a gap
+        // holds nothing): measured on the log's own stamps, and said when it matters.
+        let resampling = resampling_response(&log.series, &record, opts.bands.fmax_hz);
+        if let Some(r) = resampling.filter(ResampleResponse::is_lossy) {
+            eprintln!("eots: warning: {}: {}", path.display(), lossy_note(&r));
+        }
+        records.push(AnalysedRecord {
+            log,
+            record,
+            axes,
+            resampling,
+        });
     }
 
     let samples: usize = records.iter().map(|r| r.record.len()).sum();
@@ -203,6 +227,16 @@ impl Standardization {
             .map(|(r, s)| {
                 let mut v = serde_json::to_value(s).unwrap_or_default();
                 v["notes"] = json!(r.log.notes);
+                v["resampling"] = match &r.resampling {
+                    Some(resp) => json!({
+                        "frequency_hz": resp.frequency_hz,
+                        "power_gain": resp.power_gain,
+                        "gain_db": resp.gain_db(),
+                        "error_power_ratio": resp.error_power_ratio,
+                        "lossy": resp.is_lossy(),
+                    }),
+                    None => serde_json::Value::Null,
+                };
                 v
             })
             .collect();
@@ -237,8 +271,13 @@ impl Standardization {
                     s.samples.to_string(),
                     s.resampled
                         .iter()
-                        .chain(r.log.notes.iter())
                         .cloned()
+                        .chain(
+                            r.resampling
+                                .filter(ResampleResponse::is_lossy)
+                                .map(|r| lossy_note(&r)),
+                        )
+                        .chain(r.log.notes.iter().cloned())
                         .collect::<Vec<_>>()
                         .join("; "),
                 ]
@@ -367,9 +406,10 @@ impl Standardization {
     }
 }
 
+/// The profile YAML at `path`, whole or not at all (a full disk leaves no empty file).
 pub fn write_profile(profile: &DisturbanceProfile, path: &Path) -> Result<()> {
-    std::fs::write(ensure_parent(path)?, profile.to_yaml())
-        .with_context(|| format!("{}: cannot write profile", path.display()))
+    eots_io::write_file_atomically(&ensure_parent(path)?, profile.to_yaml().as_bytes())?;
+    Ok(())
 }
 
 pub fn run(args: &StandardizeArgs) -> Result<()> {

@@ -198,7 +198,7 @@ fn jittery_timing_is_resampled_and_reported() {
     let out = common::json(&standardize(&p, &["--json"]));
     let resampled = out["sources"][0]["resampled"].as_str().unwrap();
     assert!(
-        resampled.contains("resampled linearly to 250.000 Hz"),
+        resampled.contains("resampled (band-limited) to 250.000 Hz"),
         "{resampled}"
     );
 }

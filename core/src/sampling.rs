@@ -3,6 +3,14 @@
 //! Flight logs are not lab recordings: loggers drop samples, clocks jump, drivers emit NaN.
 //! A PSD silently computed over such data is wrong, so each defect is either refused with a
 //! reason or, for mild timing jitter only, repaired by resampling — and the repair is reported.
+//!
+//! Resampling is band-limited (Lanczos, 16 taps): linear interpolation is a low-pass filter
+//! (sinc² at the sample rate; averaged over where the grid falls between samples, it keeps
+//! 2/3 + cos(2π f/fs)/3 of the power), which took 58 % of the power at 100 Hz out of a 250 Hz
+//! PX4 log. What a record's own resampling does at a given frequency is measured on its own
+//! timestamps by [`resampling_response`].
+
+use std::ops::Range;
 
 use crate::series::{BodyAxis, RateSeries};
 
@@ -16,7 +24,7 @@ pub struct SamplingPolicy {
     /// An interval longer than this many nominal periods is a time jump (a gap): refused.
     pub max_gap_periods: f64,
     /// Intervals deviating from the nominal period by more than this fraction (relative) make
-    /// the record irregular: it is then resampled linearly onto the nominal grid.
+    /// the record irregular: it is then resampled onto the nominal grid.
     pub jitter_tolerance: f64,
 }
 
@@ -42,6 +50,8 @@ pub struct UniformRecord {
     pub rate_rad_s: [Vec<f64>; 3],
     /// Set when the record had to be resampled, with the reason.
     pub resampled: Option<String>,
+    /// The samples of the series the record was made from.
+    pub source: Range<usize>,
 }
 
 impl UniformRecord {
@@ -169,8 +179,7 @@ pub fn regularize(
     }
 
     let t = &series.t_ns[start..end];
-    let mut intervals: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    intervals.sort_unstable();
+    let intervals = sorted_intervals(t);
     let period_ns = intervals[intervals.len() / 2] as f64;
     for i in 1..t.len() {
         let dt = (t[i] - t[i - 1]) as f64;
@@ -208,45 +217,216 @@ pub fn regularize(
                 window(&series.rate_rad_s[2]),
             ],
             resampled: None,
+            source: start..end,
         });
     }
 
-    // Irregular: linear interpolation onto the nominal (median-interval) grid. Linear
-    // interpolation attenuates content near Nyquist slightly; the reason is reported so the
-    // user knows the top band is affected.
-    let span_ns = (t[t.len() - 1] - t[0]) as f64;
-    let count = (span_ns / period_ns).floor() as usize + 1;
-    let mut out: [Vec<f64>; 3] = [
-        Vec::with_capacity(count),
-        Vec::with_capacity(count),
-        Vec::with_capacity(count),
-    ];
-    let mut j = 0;
-    for k in 0..count {
-        let tk = t[0] as f64 + k as f64 * period_ns;
-        while j + 2 < t.len() && (t[j + 1] as f64) < tk {
-            j += 1;
-        }
-        let (ta, tb) = (t[j] as f64, t[j + 1] as f64);
-        let u = ((tk - ta) / (tb - ta)).clamp(0.0, 1.0);
-        for (dst, src) in out.iter_mut().zip(&series.rate_rad_s) {
-            let (a, b) = (src[start + j], src[start + j + 1]);
-            dst.push(a + u * (b - a));
-        }
-    }
+    // Irregular: band-limited resampling onto the nominal (median-interval) grid.
+    let [x, y, z] = &series.rate_rad_s;
+    let [x, y, z] = resample(
+        t,
+        [&x[start..end], &y[start..end], &z[start..end]],
+        period_ns,
+    );
     Ok(UniformRecord {
         t0_ns: t[0],
         window_start_s: rel_s(start),
         sample_rate_hz: 1e9 / period_ns,
-        rate_rad_s: out,
+        rate_rad_s: [x, y, z],
+        source: start..end,
         resampled: Some(format!(
-            "irregular sampling ({irregular} of {} intervals deviate more than {:.1} % from the median {:.6} s; longest {:.6} s): resampled linearly to {:.3} Hz",
+            "irregular sampling ({irregular} of {} intervals deviate more than {:.1} % from the median {:.6} s; longest {:.6} s): resampled (band-limited) to {:.3} Hz",
             intervals.len(),
             policy.jitter_tolerance * 100.0,
             period_ns * 1e-9,
             longest_ns as f64 * 1e-9,
             1e9 / period_ns
         )),
+    })
+}
+
+/// The intervals between successive stamps, ascending: their middle one is the nominal period.
+fn sorted_intervals(t: &[i64]) -> Vec<i64> {
+    let mut intervals: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    intervals.sort_unstable();
+    intervals
+}
+
+/// Half-width of the resampling kernel in samples: Lanczos a = 8, 16 taps. Its power gain stays
+/// within ±3 % up to 0.4 of the sample rate on a PX4 log (1.0 at 60 Hz, 1.03 at 100 Hz at
+/// 250 Hz), where linear interpolation keeps 70 % at 60 Hz and 42 % at 100 Hz.
+const LANCZOS_A: usize = 8;
+
+/// The Lanczos kernel sinc(z)·sinc(z/a), `libm`'s sine so every machine gets the same bits.
+fn lanczos(z: f64) -> f64 {
+    let a = LANCZOS_A as f64;
+    if z == 0.0 {
+        return 1.0;
+    }
+    if z.abs() >= a {
+        return 0.0;
+    }
+    let pz = std::f64::consts::PI * z;
+    a * libm::sin(pz) * libm::sin(pz / a) / (pz * pz)
+}
+
+/// Resamples channels sampled at (increasing) times `t` onto `t[0] + k·period_ns`, k = 0 ..
+/// while within `t`.
+///
+/// A band-limited kernel assumes samples about a period apart, so intervals of about m ≥ 2
+/// periods (logger dropouts) are first filled with m − 1 points: a lone missing sample by the
+/// cubic through its four neighbours, longer gaps linearly (a cubic would overshoot there). The
+/// filled sequence is then resampled by the normalized Lanczos sum. What is lost in a gap is
+/// lost: [`resampling_response`] measures it.
+fn resample<const N: usize>(t: &[i64], channels: [&[f64]; N], period_ns: f64) -> [Vec<f64>; N] {
+    let origin = t[0];
+    let rel = |i: usize| (t[i] - origin) as f64;
+    // 1. Fill the gaps.
+    let mut ft: Vec<f64> = Vec::with_capacity(t.len());
+    let mut fv: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(t.len()));
+    for i in 0..t.len() {
+        if i > 0 {
+            let (ta, tb) = (rel(i - 1), rel(i));
+            let m = ((tb - ta) / period_ns).round() as usize;
+            for k in 1..m {
+                let tk = ta + (tb - ta) * k as f64 / m as f64;
+                ft.push(tk);
+                for (dst, src) in fv.iter_mut().zip(&channels) {
+                    dst.push(if m == 2 {
+                        cubic_through_neighbours(t, src, i - 1, origin, tk)
+                    } else {
+                        src[i - 1] + (src[i] - src[i - 1]) * k as f64 / m as f64
+                    });
+                }
+            }
+        }
+        ft.push(rel(i));
+        for (dst, src) in fv.iter_mut().zip(&channels) {
+            dst.push(src[i]);
+        }
+    }
+    // 2. The normalized Lanczos sum at each grid time.
+    let span = rel(t.len() - 1);
+    let count = (span / period_ns).floor() as usize + 1;
+    let mut out: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(count));
+    let mut j = 0; // the last filled sample at or before the grid time
+    let mut weights = [0.0; 2 * LANCZOS_A];
+    for k in 0..count {
+        let tk = k as f64 * period_ns;
+        while j + 1 < ft.len() && ft[j + 1] <= tk {
+            j += 1;
+        }
+        let lo = (j + 1).saturating_sub(LANCZOS_A);
+        let hi = (j + LANCZOS_A + 1).min(ft.len());
+        let mut sum = 0.0;
+        for (w, i) in weights.iter_mut().zip(lo..hi) {
+            *w = lanczos((tk - ft[i]) / period_ns);
+            sum += *w;
+        }
+        for (dst, src) in out.iter_mut().zip(&fv) {
+            let value = if sum.abs() > 0.5 {
+                weights
+                    .iter()
+                    .zip(&src[lo..hi])
+                    .map(|(w, v)| w * v)
+                    .sum::<f64>()
+                    / sum
+            } else {
+                // Far from uniform here: the kernel's weights mean nothing, take the line.
+                let b = (j + 1).min(ft.len() - 1);
+                let u = if b > j {
+                    ((tk - ft[j]) / (ft[b] - ft[j])).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                src[j] + u * (src[b] - src[j])
+            };
+            dst.push(value);
+        }
+    }
+    out
+}
+
+/// The cubic through the samples around the interval `a`..`a + 1` (fewer at the ends), at `tk`
+/// (ns after `origin`).
+fn cubic_through_neighbours(t: &[i64], v: &[f64], a: usize, origin: i64, tk: f64) -> f64 {
+    let lo = a.saturating_sub(1);
+    let hi = (a + 2).min(t.len() - 1);
+    let rel = |i: usize| (t[i] - origin) as f64;
+    (lo..=hi)
+        .map(|i| {
+            let w: f64 = (lo..=hi)
+                .filter(|&m| m != i)
+                .map(|m| (tk - rel(m)) / (rel(i) - rel(m)))
+                .product();
+            w * v[i]
+        })
+        .sum()
+}
+
+/// What resampling an irregular record does to a sine at one frequency, measured by running
+/// the same resampler over a unit complex exponential at the record's own timestamps.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ResampleResponse {
+    pub frequency_hz: f64,
+    /// Power of the resampled sine over its true power (1: kept; below: attenuated).
+    pub power_gain: f64,
+    /// Power of the difference from the true sine over its power: attenuation, phase and
+    /// timing errors and what a gap loses, together.
+    pub error_power_ratio: f64,
+}
+
+impl ResampleResponse {
+    /// Power kept or added beyond ±10 % (what a band power sees, ±0.4 dB), or an error above a
+    /// quarter of the power: the record's content at that frequency is not what the flight
+    /// had, and the user must be told. (Stamps jittering by ±10 % leave an error of about 10 %
+    /// at 0.4 of the rate, spread as noise over the spectrum, with the power within 5 %.)
+    pub fn is_lossy(&self) -> bool {
+        !(0.9..=1.1).contains(&self.power_gain) || self.error_power_ratio > 0.25
+    }
+
+    /// Amplitude change in dB (negative: attenuated).
+    pub fn gain_db(&self) -> f64 {
+        10.0 * self.power_gain.log10()
+    }
+}
+
+/// How the resampling of `record` (made from `series` by [`regularize`]) treats a sine at
+/// `frequency_hz`; `None` when the record was not resampled.
+pub fn resampling_response(
+    series: &RateSeries,
+    record: &UniformRecord,
+    frequency_hz: f64,
+) -> Option<ResampleResponse> {
+    record.resampled.as_ref()?;
+    let t = series.t_ns.get(record.source.clone())?;
+    if t.len() < 2 {
+        return None;
+    }
+    let intervals = sorted_intervals(t);
+    let period_ns = intervals[intervals.len() / 2] as f64;
+    let omega = std::f64::consts::TAU * frequency_hz * 1e-9; // rad per ns
+    let phase = |t_ns: f64| omega * t_ns;
+    let re: Vec<f64> = t
+        .iter()
+        .map(|&ti| libm::cos(phase((ti - t[0]) as f64)))
+        .collect();
+    let im: Vec<f64> = t
+        .iter()
+        .map(|&ti| libm::sin(phase((ti - t[0]) as f64)))
+        .collect();
+    let [yr, yi] = resample(t, [&re, &im], period_ns);
+    let (mut power, mut error) = (0.0, 0.0);
+    for (k, (a, b)) in yr.iter().zip(&yi).enumerate() {
+        let tk = k as f64 * period_ns;
+        power += a * a + b * b;
+        error += (a - libm::cos(phase(tk))).powi(2) + (b - libm::sin(phase(tk))).powi(2);
+    }
+    let n = yr.len() as f64;
+    Some(ResampleResponse {
+        frequency_hz,
+        power_gain: power / n,
+        error_power_ratio: error / n,
     })
 }
 
@@ -325,7 +505,7 @@ mod tests {
 
     #[test]
     fn jittery_log_is_resampled_and_says_so() {
-        // 4 ms nominal with ±1 ms jitter: linear data stays linear after resampling.
+        // 4 ms nominal with ±1 ms jitter: a constant stays exact, a slow ramp close.
         let t: Vec<i64> = (0..500i64)
             .map(|i| i * 4_000_000 + if i % 3 == 1 { 1_000_000 } else { 0 })
             .collect();
@@ -335,15 +515,93 @@ mod tests {
             s.push(ti, [ts, 2.0 * ts, 3.0]);
         }
         let r = regularize(&s, &SamplingPolicy::default()).unwrap();
+        let why = r.resampled.as_deref().unwrap();
         assert!(
-            r.resampled
-                .as_deref()
-                .unwrap()
-                .contains("resampled linearly to 250.000 Hz")
+            why.contains("resampled (band-limited) to 250.000 Hz"),
+            "{why}"
         );
         assert!((r.sample_rate_hz - 250.0).abs() < 1e-9);
-        for (k, v) in r.rate_rad_s[1].iter().enumerate() {
-            assert!((v - 2.0 * k as f64 * 0.004).abs() < 1e-12);
+        assert_eq!(r.source, 0..500);
+        assert!(r.rate_rad_s[2].iter().all(|v| (v - 3.0).abs() < 1e-12));
+        // Away from the ends, where the kernel is whole.
+        let n = r.len();
+        for (k, v) in r.rate_rad_s[1].iter().enumerate().take(n - 8).skip(8) {
+            let truth = 2.0 * k as f64 * 0.004;
+            assert!((v - truth).abs() < 1e-3, "{k}: {v} vs {truth}");
         }
+    }
+
+    /// Samples at about 250 Hz with ±10 % jitter and 2 % of them dropped, of an 80 Hz sine.
+    fn irregular_sine(freq_hz: f64, seconds: f64, drop_every: u64) -> RateSeries {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(80);
+        let mut s = RateSeries::default();
+        let mut t_ns: i64 = 0;
+        let mut i = 0u64;
+        while (t_ns as f64) < seconds * 1e9 {
+            i += 1;
+            let dt = 4_000_000 + rng.random_range(-400_000..=400_000);
+            t_ns += if i.is_multiple_of(drop_every) { 2 * dt } else { dt };
+            let v = libm::sin(std::f64::consts::TAU * freq_hz * t_ns as f64 * 1e-9);
+            s.push(t_ns, [v, 0.5 * v, 0.0]);
+        }
+        s
+    }
+
+    fn rms(v: &[f64]) -> f64 {
+        (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+    }
+
+    /// Linear interpolation kept 52 % of this 80 Hz sine's power (RMS 0.509 of 0.707, −28 %);
+    /// the band-limited resampler keeps its RMS within 2 % (0.705), and its measured response
+    /// says so (power gain 0.99).
+    #[test]
+    fn an_80_hz_sine_survives_resampling_of_an_irregular_log() {
+        let s = irregular_sine(80.0, 30.0, 50);
+        let r = regularize(&s, &SamplingPolicy::default()).unwrap();
+        assert!(r.resampled.is_some());
+        assert!(
+            (r.sample_rate_hz - 250.0).abs() < 1.0,
+            "{}",
+            r.sample_rate_hz
+        );
+        let got = rms(&r.rate_rad_s[0]);
+        let want = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((got / want - 1.0).abs() < 0.02, "RMS {got} vs {want}");
+        let response = resampling_response(&s, &r, 80.0).unwrap();
+        assert!((response.power_gain - 1.0).abs() < 0.03, "{response:?}");
+        assert!(response.error_power_ratio < 0.05, "{response:?}");
+        assert!(!response.is_lossy());
+        // The response measured on the timestamps is what the sine got.
+        assert!(((got / want).powi(2) - response.power_gain).abs() < 0.03);
+        // A regular record is not resampled: no response to report.
+        let regular = series(&regular(100, 4_000_000));
+        let kept = regularize(&regular, &SamplingPolicy::default()).unwrap();
+        assert_eq!(resampling_response(&regular, &kept, 80.0), None);
+    }
+
+    /// Every other sample missing: content above a quarter of the rate cannot come back, and
+    /// the response at the top of the band says so.
+    #[test]
+    fn lost_content_is_reported_as_lossy() {
+        let mut s = RateSeries::default();
+        let mut t_ns = 0;
+        for i in 0..4000 {
+            // Runs of 20 samples at 4 ms, then 20 at 8 ms (every other sample dropped).
+            t_ns += if (i / 20) % 2 == 0 {
+                4_000_000
+            } else {
+                8_000_000
+            };
+            let v = libm::sin(std::f64::consts::TAU * 100.0 * t_ns as f64 * 1e-9);
+            s.push(t_ns, [v, v, v]);
+        }
+        let policy = SamplingPolicy::default();
+        let r = regularize(&s, &policy).unwrap();
+        let at_100 = resampling_response(&s, &r, 100.0).unwrap();
+        assert!(at_100.is_lossy(), "{at_100:?}");
+        assert!(at_100.gain_db() < -1.0, "{at_100:?}");
+        let at_10 = resampling_response(&s, &r, 10.0).unwrap();
+        assert!(!at_10.is_lossy(), "{at_10:?}");
     }
 }

@@ -205,6 +205,7 @@ mod tests {
             sample_rate_hz: fs,
             rate_rad_s: rate,
             resampled: None,
+            source: 0..n,
         }
     }
 
