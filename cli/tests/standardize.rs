@@ -249,7 +249,10 @@ fn px4_log_with_logger_dropouts_is_refused_or_bridged_on_request() {
         "--json".as_ref(),
     ]);
     let note = out["sources"][0]["resampled"].as_str().unwrap();
-    assert!(note.contains("resampled (band-limited) to 250.000 Hz"), "{note}");
+    assert!(
+        note.contains("resampled (band-limited) to 250.000 Hz"),
+        "{note}"
+    );
     assert_eq!(out["sources"][0]["stream"], "sensor_combined.gyro_rad");
     for axis in ["roll", "pitch", "yaw"] {
         let a = &out["axes"][axis];

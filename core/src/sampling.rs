@@ -541,7 +541,11 @@ mod tests {
         while (t_ns as f64) < seconds * 1e9 {
             i += 1;
             let dt = 4_000_000 + rng.random_range(-400_000..=400_000);
-            t_ns += if i.is_multiple_of(drop_every) { 2 * dt } else { dt };
+            t_ns += if i.is_multiple_of(drop_every) {
+                2 * dt
+            } else {
+                dt
+            };
             let v = libm::sin(std::f64::consts::TAU * freq_hz * t_ns as f64 * 1e-9);
             s.push(t_ns, [v, 0.5 * v, 0.0]);
         }
