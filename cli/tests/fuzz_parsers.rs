@@ -680,6 +680,52 @@ fn fuzz_mcap_reader() {
     );
 }
 
+/// `eots bag recover` on the MCAP seeds, strict and `--keep-unverified` in turn: whatever it
+/// writes must be a bag the readers take. (Our own code runs under the panic guard as "MCAP
+/// recovery"; a panic caught there is our bug, and found.)
+#[test]
+fn fuzz_bag_recover() {
+    let dir = scratch_dir("fuzz_recover");
+    let seeds = mcap_seeds(&dir);
+    let (path, out) = (dir.join("input.mcap"), dir.join("recovered.mcap"));
+    let mut k = 0u64;
+    fuzz(
+        "recover",
+        0x7265_636f,
+        seeds,
+        false,
+        1500,
+        Some("input.mcap"),
+        |bytes| {
+            std::fs::write(&path, bytes).unwrap();
+            let _ = std::fs::remove_file(&out);
+            k += 1;
+            let options = eots_io::RecoverOptions {
+                keep_unverified: k.is_multiple_of(2),
+            };
+            match eots_io::recover_mcap_with(&path, &out, &options) {
+                Ok(_) => match eots_io::bag_info(&out) {
+                    Ok(_) => Outcome::Accepted,
+                    Err(e) => Outcome::Refused(format!(
+                        "input.mcap: recovered into a file the readers refuse\n({e})"
+                    )),
+                },
+                Err(eots_io::RecoverError::Read(e)) => match e.kind() {
+                    ReadErrorKind::ParserPanicked { parser, .. } if *parser != "MCAP recovery" => {
+                        Outcome::CaughtPanic(e.to_string())
+                    }
+                    // A panic of our own code: reported as a multi-line error, i.e. found.
+                    ReadErrorKind::ParserPanicked { .. } => {
+                        Outcome::Refused(format!("our own code panicked:\n{e}"))
+                    }
+                    _ => Outcome::Refused(e.to_string()),
+                },
+                Err(e) => Outcome::Refused(e.to_string()),
+            }
+        },
+    );
+}
+
 fn db3_seeds(dir: &Path) -> Vec<Vec<u8>> {
     let mut seeds = Vec::new();
     let p = dir.join("seed.db3");
