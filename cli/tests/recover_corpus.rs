@@ -428,8 +428,8 @@ fn check_binary(
 fn seeds(dir: &Path) -> Vec<Seed> {
     let mut seeds = Vec::new();
     for (name, compression, mutants) in [
-        ("ours-zstd.mcap", ChunkCompression::Zstd, 420),
-        ("ours-uncompressed.mcap", ChunkCompression::None, 420),
+        ("ours-zstd.mcap", ChunkCompression::Zstd, 500),
+        ("ours-uncompressed.mcap", ChunkCompression::None, 500),
     ] {
         let path = dir.join(name);
         our_bag(&path, compression, 1500);
@@ -516,8 +516,7 @@ fn recover_never_invents_a_message_over_a_mutation_corpus() {
         tally.binary_runs,
         started.elapsed().as_secs_f64()
     );
-    assert!(tally.inputs >= 1000 || seeds.len() < 4, "{}", tally.inputs);
-    assert!(tally.inputs >= 840);
+    assert!(tally.inputs >= 1000, "{}", tally.inputs);
     assert!(tally.binary_runs >= 40);
     // The corpus must exercise recovery, not only refusals.
     assert!(
