@@ -136,7 +136,8 @@ pub struct RecoveryReport {
     pub channels_refused: Vec<String>,
     /// Messages copied although no CRC vouches for them (only with `keep_unverified`).
     pub unverified_messages_kept: u64,
-    /// Whether the Data End record's CRC covers the data section and matches it.
+    /// Whether the Data End record's CRC (not 0) matched the data section. Checked only when
+    /// something no chunk CRC covers needed it; `false` also when it was not needed.
     pub data_section_crc_verified: bool,
     /// Why reading stopped before the end of a complete file (`None`: the file was complete).
     pub stopped_because: Option<String>,
