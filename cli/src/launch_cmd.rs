@@ -225,7 +225,19 @@ struct Incident {
     fault: bool,
 }
 
+/// A disturbance outage this long is a fault of the run; a shorter one a note.
+const DISTURBANCE_OUTAGE_FAULT_S: f64 = 0.5;
+
 impl Incident {
+    fn new(fault: bool, t_s: f64, node: &str, what: String) -> Self {
+        Incident {
+            t_s,
+            node: node.to_string(),
+            what,
+            fault,
+        }
+    }
+
     fn fault(t_s: f64, node: &str, what: String) -> Self {
         Incident {
             t_s,
@@ -313,7 +325,15 @@ fn node_incidents(node: &str, stats: Option<&serde_json::Value>, t0_unix_s: f64)
             Some(s) => format!("back after {s:.2} s"),
             None => "not back before the end".to_string(),
         };
-        out.push(Incident::fault(
+        // No command is the loop open: a fault however short. No disturbance sample is the
+        // simulated base standing still: a hiccup of a source at normal priority is a note, a
+        // source gone for longer a fault.
+        let fault = o["stream"] == "effort command"
+            || o["lasted_s"]
+                .as_f64()
+                .is_none_or(|s| s >= DISTURBANCE_OUTAGE_FAULT_S);
+        out.push(Incident::new(
+            fault,
             o["at_unix_s"].as_f64().unwrap_or(t0_unix_s) - t0_unix_s,
             node,
             format!(
@@ -489,7 +509,7 @@ fn spawn(bin_dir: &Path, p: &mut Proc, logs: &Path, env: &[(String, String)]) ->
                 .create(true)
                 .append(true)
                 .open(&path)
-                .map_err(|e| note_failure(e))
+                .map_err(&note_failure)
                 .ok();
             for line in BufReader::new(stream).lines().map_while(Result::ok) {
                 if let Some(f) = file.as_mut()
@@ -499,10 +519,10 @@ fn spawn(bin_dir: &Path, p: &mut Proc, logs: &Path, env: &[(String, String)]) ->
                     file = None; // one failure is reported; the node's output still shows below
                 }
                 if suffix == "err" {
-                    if line.contains("error") {
-                        if let Ok(mut o) = output.lock() {
-                            o.last_error = Some(line.clone());
-                        }
+                    if line.contains("error")
+                        && let Ok(mut o) = output.lock()
+                    {
+                        o.last_error = Some(line.clone());
                     }
                     let _ = writeln!(std::io::stderr(), "[{name}] {line}");
                 }
@@ -668,11 +688,12 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
         if !entries.iter().any(|n| n.executable == "recorder") {
             entries.insert(
                 0,
+                // Restarted like a loop node: it goes on in a new file of the same bag.
                 NodeEntry {
                     executable: "recorder".into(),
                     name: None,
-                    restart: RestartPolicy::Never,
-                    max_restarts: 0,
+                    restart: RestartPolicy::OnFailure,
+                    max_restarts: default_max_restarts(),
                     parameters: BTreeMap::from([(
                         "topics".to_string(),
                         serde_yaml_ng::to_value(&r.topics)?,

@@ -29,6 +29,7 @@ use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions};
 
 use crate::WriteError;
+use crate::bag_resume::Resumption;
 use crate::csv_writer::partial_path;
 use crate::qos::OfferedQos;
 use crate::recover::{holds_a_chunk, seal_in_place};
@@ -76,6 +77,10 @@ pub struct BagWriterOptions {
     /// that `ros2 bag play DIR` accepts. Normally the MCAP's own folder.
     pub rosbag2_metadata_dir: Option<PathBuf>,
     pub split: SplitPolicy,
+    /// The bag's files an earlier writer left ([`crate::earlier_files`]): this writer's files
+    /// are numbered after them (`stem_N.mcap`, whatever the split policy), so none is ever
+    /// overwritten, and `metadata.yaml` lists them first and counts their messages.
+    pub earlier: Resumption,
 }
 
 impl Default for BagWriterOptions {
@@ -85,6 +90,7 @@ impl Default for BagWriterOptions {
             chunk_size: WriteOptions::DEFAULT_CHUNK_SIZE,
             rosbag2_metadata_dir: None,
             split: SplitPolicy::default(),
+            earlier: Resumption::default(),
         }
     }
 }
@@ -280,6 +286,11 @@ impl BagWriter {
             types: BTreeMap::new(),
         };
         bag.file = Some(bag.open_file(bag.file_path(0))?);
+        // A bag going on after earlier files is described at once: if this writer keeps
+        // nothing (a disk already full), metadata.yaml still lists what the bag has.
+        if !bag.options.earlier.files.is_empty() {
+            bag.write_metadata()?;
+        }
         Ok(bag)
     }
 
@@ -301,9 +312,12 @@ impl BagWriter {
 
     /// Path of storage file `index`: the bag's path, or `stem_index.ext` beside it when split.
     fn file_path(&self, index: usize) -> PathBuf {
-        if !self.options.split.splits() {
+        let earlier = &self.options.earlier;
+        let resuming = !earlier.files.is_empty() || earlier.next_index > 0;
+        if !self.options.split.splits() && !resuming {
             return self.path.clone();
         }
+        let index = index + earlier.next_index;
         let stem = self.path.file_stem().unwrap_or_default().to_string_lossy();
         let name = match self.path.extension() {
             Some(ext) => format!("{stem}_{index}.{}", ext.to_string_lossy()),
@@ -660,12 +674,49 @@ impl BagWriter {
         let Some(dir) = &self.options.rosbag2_metadata_dir else {
             return Ok(None);
         };
-        let (start_ns, end_ns) = time_bounds(&self.done);
+        let earlier = &self.options.earlier.files;
+        let files: Vec<FileSummary> = earlier
+            .iter()
+            .map(|e| e.file.clone())
+            .chain(self.done.iter().cloned())
+            .collect();
+        let (start_ns, end_ns) = time_bounds(&files);
+        // Each topic once: this writer's, with what earlier files hold of it, then topics only
+        // the earlier files have.
+        let earlier_count = |name: &str| -> u64 {
+            earlier
+                .iter()
+                .flat_map(|e| &e.topics)
+                .filter(|t| t.name == name)
+                .map(|t| t.message_count)
+                .sum()
+        };
+        let mut topics: Vec<TopicEntry<'_>> = self
+            .topics
+            .iter()
+            .map(|t| TopicEntry {
+                name: &t.name,
+                type_name: &t.type_name,
+                type_hash: &t.type_hash,
+                qos: t.qos,
+                message_count: t.message_count + earlier_count(&t.name),
+            })
+            .collect();
+        for t in earlier.iter().flat_map(|e| &e.topics) {
+            if !topics.iter().any(|have| have.name == t.name) {
+                topics.push(TopicEntry {
+                    name: &t.name,
+                    type_name: &t.type_name,
+                    type_hash: &t.type_hash,
+                    qos: t.qos,
+                    message_count: earlier_count(&t.name),
+                });
+            }
+        }
         let written = rosbag2_metadata::write(
             dir,
             &BagDescription {
-                files: self
-                    .done
+                files: files
                     .iter()
                     .map(|f| FileEntry {
                         path: &f.path,
@@ -674,17 +725,7 @@ impl BagWriter {
                         end_ns: f.end_ns,
                     })
                     .collect(),
-                topics: self
-                    .topics
-                    .iter()
-                    .map(|t| TopicEntry {
-                        name: &t.name,
-                        type_name: &t.type_name,
-                        type_hash: &t.type_hash,
-                        qos: t.qos,
-                        message_count: t.message_count,
-                    })
-                    .collect(),
+                topics,
                 start_ns,
                 end_ns,
             },

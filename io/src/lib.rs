@@ -35,6 +35,7 @@
 //! # }
 //! ```
 
+mod bag_resume;
 mod bag_writer;
 mod csv_writer;
 mod detect;
@@ -57,6 +58,7 @@ use std::path::{Path, PathBuf};
 
 use eots_core::series::RateSeries;
 
+pub use bag_resume::{EarlierFile, EarlierTopic, Resumption, earlier_files};
 pub use bag_writer::{
     BagSummary, BagWriter, BagWriterOptions, ChunkCompression, FileSummary, SplitPolicy, TopicId,
     TopicSummary,

@@ -173,6 +173,21 @@ pub fn recover_mcap_with(
     output: &Path,
     options: &RecoverOptions,
 ) -> Result<RecoveryReport, RecoverError> {
+    // `recover run.mcap.partial --out run.mcap` is the natural call, and the writer works in
+    // `<output>.partial`, which is then the input itself: it would be truncated before it is
+    // read. Recover beside it and rename.
+    if same_file(&partial_path(output), input) {
+        let staging = output.with_extension("recovering.mcap");
+        let report = recover_mcap_with(input, &staging, options)?;
+        std::fs::rename(&staging, output).map_err(|source| {
+            let _ = std::fs::remove_file(&staging);
+            RecoverError::Write(WriteError::Io {
+                path: output.to_path_buf(),
+                source,
+            })
+        })?;
+        return Ok(report);
+    }
     match guarded("MCAP recovery", || recover(input, output, options)) {
         Ok(result) => result,
         Err(kind) => {
@@ -180,6 +195,15 @@ pub fn recover_mcap_with(
             let _ = std::fs::remove_file(partial_path(output));
             Err(RecoverError::Read(ReadError::new(input, kind)))
         }
+    }
+}
+
+/// Whether `a` and `b` name one existing file (one inode: links and `./` spellings included).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
     }
 }
 

@@ -32,6 +32,27 @@ fn a_complete_file_comes_back_whole() {
     common::assert_bit_identical(&a, &b, "recovered");
 }
 
+/// `recover run.mcap.partial --out run.mcap`: the output's work file is the input's own name.
+/// It used to truncate the input before reading it, then remove it as a failed output.
+#[test]
+fn recovering_a_partial_into_its_own_final_name_keeps_the_input() {
+    let dir = scratch_dir("recover_own_name");
+    let full = dir.join("full.mcap");
+    bag(&full, 50_000);
+    let bytes = std::fs::read(&full).unwrap();
+    let partial = dir.join("run.mcap.partial");
+    let cut = &bytes[..bytes.len() * 3 / 4];
+    std::fs::write(&partial, cut).unwrap();
+    let output = dir.join("run.mcap");
+    let r = recover_mcap(&partial, &output).unwrap();
+    assert!(r.message_count > 30_000, "{}", r.message_count);
+    assert_eq!(std::fs::read(&partial).unwrap(), cut, "the input changed");
+    let got = common::read_default(&output).unwrap().series;
+    assert_eq!(got.t_ns.len() as u64, r.message_count);
+    assert!(!dir.join("run.recovering.mcap").exists());
+    assert!(!dir.join("run.recovering.mcap.partial").exists());
+}
+
 #[test]
 fn a_file_cut_anywhere_gives_back_its_complete_chunks() {
     let dir = scratch_dir("recover_cut");

@@ -449,6 +449,44 @@ pub fn write_stats(path: &str, stats: &impl serde::Serialize) -> Result<(), Node
         .map_err(|e| NodeError(format!("{path}: {e}")))
 }
 
+/// Writes stats files on a thread of its own, so a real-time loop never waits for the disk (a
+/// rename on a busy disk can take 100 ms). Each write hands over the newest text; a failure is
+/// one line on stderr.
+pub struct BackgroundStats {
+    tx: std::sync::mpsc::Sender<(String, String)>,
+}
+
+impl BackgroundStats {
+    pub fn new(node_name: &str) -> Result<Self, NodeError> {
+        let (tx, rx) = channel::<(String, String)>();
+        let name = node_name.to_string();
+        std::thread::Builder::new()
+            .name("stats-writer".into())
+            .spawn(move || {
+                while let Ok(mut job) = rx.recv() {
+                    // Only the newest version of each file matters.
+                    while let Ok(newer) = rx.try_recv() {
+                        job = newer;
+                    }
+                    let (path, text) = job;
+                    let partial = format!("{path}.partial");
+                    if let Err(e) = std::fs::write(&partial, text)
+                        .and_then(|()| std::fs::rename(&partial, &path))
+                    {
+                        let _ = writeln!(std::io::stderr(), "[WARN] [{name}]: {path}: {e}");
+                    }
+                }
+            })?;
+        Ok(BackgroundStats { tx })
+    }
+
+    pub fn write(&self, path: &str, stats: &impl serde::Serialize) {
+        if let Ok(text) = serde_json::to_string_pretty(stats) {
+            let _ = self.tx.send((path.to_string(), text + "\n"));
+        }
+    }
+}
+
 /// The most memory this process has held resident so far, KiB (`getrusage`'s `ru_maxrss`).
 pub fn peak_rss_kib() -> Option<u64> {
     let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();

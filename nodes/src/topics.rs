@@ -28,12 +28,12 @@ pub const CLOCK: &str = "/clock";
 /// PX4's body rate over the uXRCE-DDS bridge (`px4_msgs/msg/VehicleAngularVelocity`).
 pub const PX4_ANGULAR_VELOCITY: &str = "/fmu/out/vehicle_angular_velocity";
 
-/// How many samples a loop-stream writer keeps: lockstep, 10 s of a 1 kHz loop, so a passive
-/// reader (analyzer, recorder) may fall that far behind a faster-than-real-time run and lose
-/// nothing; real time, 1 s, the longest a live reliable reader may lag before it is left behind
-/// (it then sees a sequence gap, counted by the recorder and the analyzer).
-pub const LOCKSTEP_HISTORY_DEPTH: usize = 10_000;
-pub const REALTIME_HISTORY_DEPTH: usize = 1_000;
+/// How many samples a 1 kHz stream's writer keeps: 10 s of the loop. It is how far a live
+/// reliable reader may fall behind, or how long a lost datagram may wait for its repair, before
+/// the reader is left behind (it then sees a sequence gap, which the recorder counts): a
+/// recorder at normal priority next to a SCHED_FIFO loop on 2 cores lags by hundreds of ms at
+/// times, and a lockstep run goes faster than real time past passive readers. Memory: a few MB.
+pub const HISTORY_DEPTH: usize = 10_000;
 
 /// Streams the loop runs on (disturbance, gyro, effort, LOS error). Chosen for a control loop:
 /// - **reliable**, so lockstep and the LOS figures lose nothing a live reader can still take, and
@@ -60,10 +60,21 @@ pub fn loop_stream(on_sim_time: bool) -> QosProfile {
 
 fn loop_stream_durability(on_sim_time: bool) -> (Durability, usize) {
     if on_sim_time {
-        (Durability::TransientLocal, LOCKSTEP_HISTORY_DEPTH)
+        (Durability::TransientLocal, HISTORY_DEPTH)
     } else {
-        (Durability::Volatile, REALTIME_HISTORY_DEPTH)
+        (Durability::Volatile, HISTORY_DEPTH)
     }
+}
+
+/// The plant's other 1 kHz output (`joint_states`): reliable, volatile (state, not a command),
+/// and as deep as the loop streams, so a recorder loses none of it.
+pub fn state_stream() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast {
+            depth: HISTORY_DEPTH,
+        })
 }
 
 /// Everything else we publish: reliable, volatile, keep last 100 (rclpy's default subscriber

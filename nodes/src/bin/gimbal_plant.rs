@@ -20,7 +20,7 @@ use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
-use eots_nodes::runtime::{NodeError, RosNode, run_node, write_stats};
+use eots_nodes::runtime::{BackgroundStats, NodeError, RosNode, run_node, write_stats};
 use eots_nodes::sim_time::{header, wall_ns};
 use eots_nodes::wait::Waiter;
 use eots_nodes::{config, topics};
@@ -215,7 +215,7 @@ fn run() -> Result<(), NodeError> {
     let out = Outputs {
         clock: node.publisher::<Clock>(topics::CLOCK, topics::reliable())?,
         gyro: node.publisher::<Imu>(topics::GYRO, topics::loop_stream(lockstep))?,
-        joints: node.publisher::<JointState>(topics::JOINT_STATES, topics::reliable())?,
+        joints: node.publisher::<JointState>(topics::JOINT_STATES, topics::state_stream())?,
         los: node.publisher::<LosError>(topics::LOS_ERROR, topics::loop_stream(lockstep))?,
         frame: node.param_string("payload_frame_id"),
     };
@@ -357,7 +357,7 @@ fn run_lockstep(
         let clock = Clock {
             clock: Time::from_nanos(t_ns).unwrap_or_default(),
         };
-        let _ = out.clock.publish(clock.clone());
+        let _ = out.clock.publish(clock);
         let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
         let n0 = k * sub;
         let base_now = [
@@ -395,7 +395,7 @@ fn run_lockstep(
             // Still at this step: a controller that (re)started meanwhile learns the time from
             // /clock, so it answers this period's gyro sample and none of the history before it.
             if last_clock.elapsed() > CLOCK_REPEAT {
-                let _ = out.clock.publish(clock.clone());
+                let _ = out.clock.publish(clock);
                 last_clock = Instant::now();
             }
             waiter.wait(Duration::from_millis(20));
@@ -620,6 +620,7 @@ fn run_realtime(
         latencies_us: Vec::new(),
     };
     let mut stats = RealtimeStats::default();
+    let stats_writer = BackgroundStats::new(node.name())?;
     let mut commands = StreamWatch::new("effort command");
     let mut disturbance = StreamWatch::new("disturbance sample");
     let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
@@ -659,13 +660,12 @@ fn run_realtime(
         ) {
             base_latest = [0.0; 2];
         }
-        // An outage is written down at once: a plant killed later must not take it along.
+        // An outage is written down at once, a plant killed later must not take it along, and
+        // by another thread: the loop must not wait for the disk.
         if outages_before != (stats.outages.len(), commands.open, disturbance.open) {
             let path = node.param_string("stats_path");
-            if !path.is_empty()
-                && let Err(e) = write_stats(&path, &stats)
-            {
-                node.warn(&e.0);
+            if !path.is_empty() {
+                stats_writer.write(&path, &stats);
             }
         }
         let t_ns = wall_ns();

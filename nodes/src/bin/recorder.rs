@@ -3,7 +3,9 @@
 //! finish the file; until then it is `<path>.partial`. With `max_bag_size_bytes` or
 //! `max_bag_duration_s` the bag is split like `ros2 bag record --max-bag-size/--max-bag-duration`.
 //! A full disk ends the recording with one error line; the file is closed at its last complete
-//! chunk and stays readable.
+//! chunk and stays readable. A recorder started on a bag that already has files (it restarted
+//! after a crash or a kill) goes on in a new file of the same bag: an unfinished file is saved
+//! by recovery first, nothing is overwritten, and `metadata.yaml` lists every file.
 //!
 //! Messages are taken typed and re-encoded: our CDR is byte-identical to ROS's (tested against
 //! rclpy), and every recorded type is checked on the way in. Every sample's DDS sequence number
@@ -197,6 +199,25 @@ fn run() -> Result<(), NodeError> {
     }
     let max_bytes = node.param_i64("max_bag_size_bytes");
     let max_s = node.param_f64("max_bag_duration_s");
+    // Never over an earlier writer's files: a restarted recorder goes on after them.
+    let earlier = eots_io::earlier_files(file)?;
+    for (partial, kept, lost) in &earlier.recovered {
+        node.warn(&format!(
+            "{} was left unfinished (its recorder was killed): {kept} messages saved into the bag, {lost} lost with it",
+            partial.display()
+        ));
+    }
+    if !earlier.files.is_empty() {
+        node.warn(&format!(
+            "the bag already holds {} file(s) ({} messages): going on in a new file after them",
+            earlier.files.len(),
+            earlier
+                .files
+                .iter()
+                .map(|f| f.file.message_count)
+                .sum::<u64>()
+        ));
+    }
     let mut bag = BagWriter::create(
         file,
         BagWriterOptions {
@@ -205,6 +226,7 @@ fn run() -> Result<(), NodeError> {
                 max_file_bytes: (max_bytes > 0).then_some(max_bytes as u64),
                 max_file_duration_ns: (max_s > 0.0).then_some((max_s * 1e9) as i64),
             },
+            earlier,
             ..Default::default()
         },
     )?;

@@ -481,10 +481,10 @@ mod tests {
         let mut f = Freshness::default();
         let now = 10_000_000_000;
         // Seconds of history a transient-local publisher kept: none of it.
-        for k in 0..2000 {
+        for k in 0..1997 {
             assert!(!f.admit(now - 2_000_000_000 + k * 1_000_000, now, 3_000_000));
         }
-        assert_eq!(f.stale, 2000);
+        assert_eq!(f.stale, 1997);
         assert_eq!(f.first_ns, None);
         assert!(f.admit(now - 2_999_999, now, 3_000_000));
         assert!(
