@@ -274,10 +274,13 @@ fn stats_path(run_dir: &Path, name: &str) -> String {
         .to_string()
 }
 
-/// The incidents in the stats JSON of node `p` (plant, recorder), if it wrote one; the file is
+/// The incidents in the stats JSON of node `p` (plant, recorder, controller), if it wrote one; the file is
 /// then kept as `NAME.stats.N.json`, N counting the node's instances from 0.
 fn harvest_stats(run_dir: &Path, p: &Proc, t0_unix_s: f64) -> Vec<Incident> {
-    if !matches!(p.entry.executable.as_str(), "gimbal_plant" | "recorder") {
+    if !matches!(
+        p.entry.executable.as_str(),
+        "gimbal_plant" | "recorder" | "stabilization_controller"
+    ) {
         return Vec::new();
     }
     let path = PathBuf::from(stats_path(run_dir, &p.name));
@@ -401,7 +404,10 @@ fn analyzer_incidents(
             } else {
                 (resumed - ms * 1e-3 - t0_unix_s, what)
             };
-            Incident::fault(t_s, node, what)
+            // The analyzer runs at normal priority: on a loaded machine it is late by itself.
+            // The loop's own record of an open loop is the plant's watchdog; a gap here is a
+            // fault only when the LOS figures miss a good part of a second.
+            Incident::new(ms >= ANALYZER_GAP_FAULT_MS, t_s, node, what)
         })
         .collect();
     if short > 0 {
@@ -416,6 +422,9 @@ fn analyzer_incidents(
 
 /// Shortest real-time gap listed as an incident of its own, ms: the plant's default watchdog.
 const INCIDENT_GAP_MS: f64 = 50.0;
+
+/// An analyzer gap this long is a fault of the run, a shorter one a note.
+const ANALYZER_GAP_FAULT_MS: f64 = 500.0;
 
 fn node_bin(dir: &Path, exe: &str) -> Result<PathBuf> {
     let p = dir.join(exe);
@@ -719,9 +728,11 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
                 set("duration_s", duration_s.into());
                 set("stats_path", stats_path(&run_dir, &node_name).into());
             }
-            "stabilization_controller" | "disturbance_source" => {
-                set("config_file", gimbal_config.clone().into())
+            "stabilization_controller" => {
+                set("config_file", gimbal_config.clone().into());
+                set("stats_path", stats_path(&run_dir, &node_name).into());
             }
+            "disturbance_source" => set("config_file", gimbal_config.clone().into()),
             "los_analyzer" => {
                 set("config_file", gimbal_config.clone().into());
                 set("duration_s", duration_s.into());

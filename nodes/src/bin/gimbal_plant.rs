@@ -463,6 +463,18 @@ struct RealtimeStats {
     late_commands: u64,
     /// Every time an input stream fell silent past the watchdog, in order.
     outages: Vec<Outage>,
+    /// Every period that started more than 5 ms late: the plant was not running.
+    overruns: Vec<Overrun>,
+}
+
+/// A period the plant started late by more than this is listed.
+const OVERRUN_LISTED: Duration = Duration::from_millis(5);
+
+#[derive(Debug, Clone, serde::Serialize)]
+struct Overrun {
+    /// When the late period started, s since the Unix epoch.
+    at_unix_s: f64,
+    late_ms: f64,
 }
 
 /// An input stream that fell silent: effort commands (torque then zero) or the disturbance
@@ -683,9 +695,19 @@ fn run_realtime(
         base_prev = base_latest;
         k += 1;
         next += period;
-        if Instant::now() > next + period {
+        let now = Instant::now();
+        if now > next + period {
             stats.missed_cycles += 1;
-            next = Instant::now();
+            // The plant itself ran late (not scheduled, a host hiccup): told apart from a
+            // stream that stalled while the plant ran.
+            let late = now - next;
+            if late > OVERRUN_LISTED {
+                stats.overruns.push(Overrun {
+                    at_unix_s: wall_ns() as f64 * 1e-9,
+                    late_ms: late.as_secs_f64() * 1e3,
+                });
+            }
+            next = now;
         }
         // Sleep to the next period, waking for each command to stamp its arrival.
         loop {

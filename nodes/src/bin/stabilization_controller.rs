@@ -18,8 +18,8 @@ use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
-use eots_nodes::runtime::{NodeError, RosNode, run_node};
-use eots_nodes::sim_time::NodeClock;
+use eots_nodes::runtime::{BackgroundStats, NodeError, RosNode, run_node, write_stats};
+use eots_nodes::sim_time::{NodeClock, wall_ns};
 use eots_nodes::wait::Waiter;
 use eots_nodes::{config, topics};
 use ros2_client::ParameterValue;
@@ -105,6 +105,11 @@ fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
             "start_ramp_s",
             0.1,
             "joining a running loop: ramp the rate error from zero over this long, s",
+        ),
+        params::string(
+            "stats_path",
+            "",
+            "JSON file of what the controller saw of its gyro: updates, stale and refused samples, gaps (written when one ends, and at exit)",
         ),
         input_guard::max_jump_param(),
     ];
@@ -274,10 +279,25 @@ fn run() -> Result<(), NodeError> {
     let mut commands_refused = 0u64;
     let mut updates = 0u64;
     let mut freshness = Freshness::default();
+    let mut stats = ControllerStats::default();
+    let stats_path = node.param_string("stats_path");
+    let stats_writer = BackgroundStats::new(node.name())?;
     let stale_timeout =
         |node: &RosNode| Duration::from_secs_f64(node.param_f64("stale_timeout_s").max(1e-3));
+    let mut last_iteration = Instant::now();
     while node.running() {
         waiter.wait(Duration::from_millis(5));
+        // The wait returns within 5 ms: a longer pause is this process not running (a host
+        // hiccup), told apart from a gyro stream that stalled while we ran.
+        let woke = Instant::now();
+        let paused = woke - last_iteration;
+        if paused > PAUSE_LISTED {
+            stats.pauses.push(GyroGap {
+                ended_at_unix_s: wall_ns() as f64 * 1e-9,
+                length_ms: paused.as_secs_f64() * 1e3,
+            });
+        }
+        last_iteration = woke;
         // Parameters set at run time: already validated, now applied without resetting state.
         while let Ok((name, value)) = node.parameter_changes.try_recv() {
             let mut cfg = shared
@@ -371,7 +391,21 @@ fn run() -> Result<(), NodeError> {
             } else {
                 1.0
             };
-            last_gyro = Instant::now();
+            let now = Instant::now();
+            if updates > 0 {
+                let gap = now - last_gyro;
+                stats.largest_gyro_gap_ms = stats.largest_gyro_gap_ms.max(gap.as_secs_f64() * 1e3);
+                if gap > GAP_LISTED {
+                    stats.gyro_gaps.push(GyroGap {
+                        ended_at_unix_s: wall_ns() as f64 * 1e-9,
+                        length_ms: gap.as_secs_f64() * 1e3,
+                    });
+                    if !stats_path.is_empty() {
+                        stats_writer.write(&stats_path, &stats);
+                    }
+                }
+            }
+            last_gyro = now;
             if stale {
                 stale = false;
                 node.info("gyro back: loop closed again");
@@ -399,11 +433,48 @@ fn run() -> Result<(), NodeError> {
         }
     }
     node.info(&format!(
-        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands; {} stale samples not acted on",
+        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands; {} stale samples not acted on; largest gyro gap {:.1} ms",
         guard.refused(),
-        freshness.stale
+        freshness.stale,
+        stats.largest_gyro_gap_ms
     ));
+    if !stats_path.is_empty() {
+        stats.updates = updates;
+        stats.stale_samples = freshness.stale;
+        stats.refused_samples = guard.refused();
+        write_stats(&stats_path, &stats)?;
+    }
     Ok(())
+}
+
+/// Gaps between acted-on gyro samples longer than this (5 periods at 1 kHz) are listed in the
+/// stats.
+const GAP_LISTED: Duration = Duration::from_millis(5);
+
+/// What the controller saw of its input: the gyro stream as the loop got it.
+#[derive(Debug, Default, serde::Serialize)]
+struct ControllerStats {
+    updates: u64,
+    /// Not acted on for their age (history, or late).
+    stale_samples: u64,
+    /// Refused by the input guard (NaN, out of range, stamps).
+    refused_samples: u64,
+    /// Longest wall time between two acted-on samples, ms.
+    largest_gyro_gap_ms: f64,
+    /// Every gap longer than 5 ms, in order.
+    gyro_gaps: Vec<GyroGap>,
+    /// Every time the controller itself did not run for more than 10 ms.
+    pauses: Vec<GyroGap>,
+}
+
+/// A pause of the controller's own loop longer than this is listed (its wait is 5 ms).
+const PAUSE_LISTED: Duration = Duration::from_millis(10);
+
+#[derive(Debug, Clone, serde::Serialize)]
+struct GyroGap {
+    /// When the next sample came, s since the Unix epoch.
+    ended_at_unix_s: f64,
+    length_ms: f64,
 }
 
 /// Which gyro samples are fresh enough to act on.
