@@ -438,6 +438,15 @@ fn run() -> Result<(), NodeError> {
         freshness.stale,
         stats.largest_gyro_gap_ms
     ));
+    // A gap still open at the end is a gap too (a stream that never came back).
+    let open_gap = last_gyro.elapsed();
+    if updates > 0 && open_gap > GAP_LISTED {
+        stats.largest_gyro_gap_ms = stats.largest_gyro_gap_ms.max(open_gap.as_secs_f64() * 1e3);
+        stats.gyro_gaps.push(GyroGap {
+            ended_at_unix_s: wall_ns() as f64 * 1e-9,
+            length_ms: open_gap.as_secs_f64() * 1e3,
+        });
+    }
     if !stats_path.is_empty() {
         stats.updates = updates;
         stats.stale_samples = freshness.stale;
@@ -461,7 +470,7 @@ struct ControllerStats {
     refused_samples: u64,
     /// Longest wall time between two acted-on samples, ms.
     largest_gyro_gap_ms: f64,
-    /// Every gap longer than 5 ms, in order.
+    /// Every gap longer than 5 ms, in order; the last one may still have been open at exit.
     gyro_gaps: Vec<GyroGap>,
     /// Every time the controller itself did not run for more than 10 ms.
     pauses: Vec<GyroGap>,
