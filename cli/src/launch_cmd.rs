@@ -239,21 +239,11 @@ impl Incident {
     }
 
     fn fault(t_s: f64, node: &str, what: String) -> Self {
-        Incident {
-            t_s,
-            node: node.to_string(),
-            what,
-            fault: true,
-        }
+        Self::new(true, t_s, node, what)
     }
 
     fn note(t_s: f64, node: &str, what: String) -> Self {
-        Incident {
-            t_s,
-            node: node.to_string(),
-            what,
-            fault: false,
-        }
+        Self::new(false, t_s, node, what)
     }
 }
 
@@ -274,8 +264,8 @@ fn stats_path(run_dir: &Path, name: &str) -> String {
         .to_string()
 }
 
-/// The incidents in the stats JSON of node `p` (plant, recorder, controller), if it wrote one; the file is
-/// then kept as `NAME.stats.N.json`, N counting the node's instances from 0.
+/// The incidents in the stats JSON of node `p` (plant, recorder, controller), if it wrote one;
+/// the file is then kept as `NAME.stats.N.json`, N counting the node's instances from 0.
 fn harvest_stats(run_dir: &Path, p: &Proc, t0_unix_s: f64) -> Vec<Incident> {
     if !matches!(
         p.entry.executable.as_str(),
@@ -469,8 +459,9 @@ fn spawn(bin_dir: &Path, p: &mut Proc, logs: &Path, env: &[(String, String)]) ->
                 return Err(std::io::Error::last_os_error());
             }
             // The launcher may have died between fork and prctl: then nobody would signal us.
+            // (No allocation here: another thread may have held the allocator at the fork.)
             if libc::getppid() != launcher {
-                return Err(std::io::Error::other("the launcher exited"));
+                return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
             }
             Ok(())
         });

@@ -284,20 +284,18 @@ fn run() -> Result<(), NodeError> {
     let stats_writer = BackgroundStats::new(node.name())?;
     let stale_timeout =
         |node: &RosNode| Duration::from_secs_f64(node.param_f64("stale_timeout_s").max(1e-3));
-    let mut last_iteration = Instant::now();
     while node.running() {
+        let slept_from = Instant::now();
         waiter.wait(Duration::from_millis(5));
-        // The wait returns within 5 ms: a longer pause is this process not running (a host
+        // The wait returns within 5 ms: sleeping longer is this process not running (a host
         // hiccup), told apart from a gyro stream that stalled while we ran.
-        let woke = Instant::now();
-        let paused = woke - last_iteration;
-        if paused > PAUSE_LISTED {
+        let slept = slept_from.elapsed();
+        if slept > PAUSE_LISTED {
             stats.pauses.push(GyroGap {
                 ended_at_unix_s: wall_ns() as f64 * 1e-9,
-                length_ms: paused.as_secs_f64() * 1e3,
+                length_ms: slept.as_secs_f64() * 1e3,
             });
         }
-        last_iteration = woke;
         // Parameters set at run time: already validated, now applied without resetting state.
         while let Ok((name, value)) = node.parameter_changes.try_recv() {
             let mut cfg = shared
