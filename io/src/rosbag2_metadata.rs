@@ -365,7 +365,8 @@ mod yaml {
                     })
                     .collect(),
                 custom_data: None,
-                ros_distro: "",
+                // What rosbag2 writes from ROS_DISTRO; the messages' CDR and hashes are Jazzy's.
+                ros_distro: "jazzy",
             },
         }
     }

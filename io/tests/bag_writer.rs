@@ -342,6 +342,7 @@ fn metadata_yaml_lists_every_topic_in_rosbag2_order() {
     );
     assert_eq!(info["version"], 9);
     assert_eq!(info["storage_identifier"], "mcap");
+    assert_eq!(info["ros_distro"], "jazzy");
     assert_eq!(info["message_count"], (IMU_N + RAW_N + BEAT_N) as u64);
     assert_eq!(info["starting_time"]["nanoseconds_since_epoch"], beat_t(0));
     assert_eq!(

@@ -165,4 +165,45 @@ fn replay_publishes_every_sample_at_the_recorded_pace() {
         clocks.windows(2).filter(|w| w[1] < w[0]).count() >= 1,
         "/clock restarts with the loop"
     );
+
+    // duration_s holds in replay too: a looped 2 s log stops by itself after 3 s of signal,
+    // having published exactly the samples before 3 s (600 at 200 Hz: a pass and a half).
+    let limited: ros2_client::Subscription<Imu> =
+        common::loop_reader(&mut node, "/limited/imu", "sensor_msgs", "Imu");
+    let child = Command::new(env!("CARGO_BIN_EXE_disturbance_source"))
+        .args(["--ros-args", "-p", "mode:=replay", "-p", "rate_factor:=4.0"])
+        .arg("-p")
+        .arg(format!("bag:={}", bag.display()))
+        .args(["-p", "loop:=true", "-p", "duration_s:=3.0"])
+        .args([
+            "-p",
+            "start_delay_s:=2.0",
+            "-r",
+            "disturbance/imu:=/limited/imu",
+        ])
+        .spawn()
+        .unwrap();
+    let mut child = common::KillOnDrop(child);
+    let mut got: Vec<[f64; 3]> = Vec::new();
+    let until = Instant::now() + Duration::from_secs(30);
+    let mut exited = None;
+    while Instant::now() < until {
+        while let Ok(Some((imu, _))) = limited.take() {
+            let w = imu.angular_velocity;
+            got.push([w.x, w.y, w.z]);
+        }
+        if exited.is_none() {
+            exited = child.0.try_wait().unwrap();
+        }
+        if exited.is_some() && got.len() >= 600 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = exited.expect("replay with duration_s did not stop by itself");
+    assert!(status.success(), "source: {status}");
+    assert_eq!(got.len(), 600, "samples of the first 3 s of signal");
+    for (k, v) in got.iter().enumerate() {
+        assert_eq!(*v, value(k % n), "sample {k}");
+    }
 }

@@ -329,10 +329,23 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     ));
     let mut published = 0u64;
     let mut lateness_ns: Vec<i64> = Vec::new();
+    // Signal time replayed so far over all passes, and where a limit ends it (`duration_s`).
+    let limit_ns = match node.param_f64("duration_s") {
+        s if s > 0.0 => Some((s * 1e9).round() as i64),
+        _ => None,
+    };
+    let mut pass_offset_ns = 0i64;
+    let last = series.t_ns.len() - 1;
+    // A looped pass lasts its span plus one interval, so the next pass does not repeat an instant.
+    let pass_ns =
+        series.t_ns[last] - series.t_ns[first] + (series.t_ns[last] - series.t_ns[last - 1]).max(1);
     'outer: loop {
         let start = Instant::now();
         let base = series.t_ns[first];
         for i in first..series.t_ns.len() {
+            if limit_ns.is_some_and(|limit| pass_offset_ns + series.t_ns[i] - base >= limit) {
+                break 'outer;
+            }
             let due = Duration::from_nanos(((series.t_ns[i] - base) as f64 / factor) as u64);
             loop {
                 if !node.running() {
@@ -380,6 +393,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         if !looping {
             break;
         }
+        pass_offset_ns += pass_ns;
     }
     lateness_ns.sort_unstable();
     let q = |p: f64| {
@@ -416,12 +430,25 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     ));
     let mut relayed = 0u64;
     let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
-    let mut forward = |node: &RosNode, stamp: i64, xyz: [f64; 3], relayed: &mut u64| {
+    // `duration_s`: stop once the relayed signal spans this long (stamps from the first).
+    let limit_ns = match node.param_f64("duration_s") {
+        s if s > 0.0 => Some((s * 1e9).round() as i64),
+        _ => None,
+    };
+    let mut first_stamp: Option<i64> = None;
+    let mut done = false;
+    // Relays one sample; false once `duration_s` of signal has gone out.
+    let mut forward = |node: &RosNode, stamp: i64, xyz: [f64; 3], relayed: &mut u64| -> bool {
         if let Verdict::Refuse(_) = guard.admit(node, "input sample", stamp, &xyz) {
-            return;
+            return true;
+        }
+        let first = *first_stamp.get_or_insert(stamp);
+        if limit_ns.is_some_and(|limit| stamp - first >= limit) {
+            return false;
         }
         let _ = out.publish(Imu::angular_rate_only(header(stamp, &frame), xyz));
         *relayed += 1;
+        true
     };
     if px4 {
         let mut sub = node.subscription::<VehicleAngularVelocity>(
@@ -430,18 +457,18 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
             topics::sensor_data(),
         )?;
         waiter.watch(&mut sub)?;
-        while node.running() {
+        while node.running() && !done {
             waiter.wait(Duration::from_millis(100));
             while let Ok(Some((m, _))) = sub.take() {
                 // PX4 body frame is FRD; ROS base_link is FLU (REP 103): y and z change sign.
                 let xyz = [m.xyz[0] as f64, -(m.xyz[1] as f64), -(m.xyz[2] as f64)];
-                forward(node, wall_ns(), xyz, &mut relayed);
+                done |= !forward(node, wall_ns(), xyz, &mut relayed);
             }
         }
     } else {
         let mut sub = node.subscription::<Imu>(&topic, Imu::TYPE_NAME, topics::sensor_data())?;
         waiter.watch(&mut sub)?;
-        while node.running() {
+        while node.running() && !done {
             waiter.wait(Duration::from_millis(100));
             while let Ok(Some((m, _))) = sub.take() {
                 let w = &m.angular_velocity;
@@ -449,7 +476,7 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
                     0 => wall_ns(),
                     t => t,
                 };
-                forward(node, stamp, [w.x, w.y, w.z], &mut relayed);
+                done |= !forward(node, stamp, [w.x, w.y, w.z], &mut relayed);
             }
         }
     }
