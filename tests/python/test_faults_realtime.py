@@ -34,6 +34,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("isolated_netns")]
 
 ROBUST_CONFIG = pathlib.Path(__file__).resolve().parent / "data" / "robust_gimbal.yaml"
 TORQUE_LIMIT_NM = 0.5  # both axes of robust_gimbal.yaml
+WATCHDOG_MS = 50.0  # the plant's default watchdog_timeout_s
 DURATION_S = 30.0
 # Faults start here (wall s after the launcher started): the loop has settled by then.
 FAULT_AT_S = 7.0
@@ -427,7 +428,12 @@ def test_a_dead_reliable_subscriber_does_not_stall_the_gyro(tmp_path, ros_domain
           f"after it {after:.1f} ms (fault-free {ok:.1f} ms; in the bag {bag_gap * 1e3:.1f} ms), "
           f"0.5 s LOS jitter after it {jitter} µrad (fault-free {baseline['jitter']}), analyzer "
           f"LOS {los_rms(report)} µrad (fault-free {los_rms(baseline['report'])})")
-    assert after <= ok + 10.0, f"the gyro stalled {after:.1f} ms at the controller"
+    # Fault-free runs here show unexplained gaps of 9-35 ms from one run to the next, so one
+    # fault-free run is no bound on the next one's hiccups: the bound is that fault-free gap or
+    # the plant's watchdog (a shorter gap does not open the loop), whichever is longer, + 10 ms.
+    # The stall this tests for lasts seconds.
+    bound = max(ok, WATCHDOG_MS) + 10.0
+    assert after <= bound, f"the gyro stalled {after:.1f} ms at the controller (bound {bound})"
     assert_jitter_close(jitter, baseline["jitter"], f"after the {kind} subscriber died")
 
 
