@@ -14,7 +14,6 @@ reader used to stall the gyro 8.2 s after the kill, until its lease expired (20 
 50 s for a RustDDS peer). Each prints the figures it measured (pytest -s shows them).
 """
 import json
-import math
 import os
 import pathlib
 import shutil
