@@ -952,12 +952,14 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
         print_report(&report);
     }
     let report_path = run_dir.join("launch.json");
-    write_whole(&report_path, format!("{report:#}\n").as_bytes()).with_context(|| {
-        format!(
-            "{}: the run report could not be kept",
-            report_path.display()
-        )
-    })?;
+    eots_io::write_file_atomically(&report_path, format!("{report:#}\n").as_bytes()).with_context(
+        || {
+            format!(
+                "{}: the run report could not be kept",
+                report_path.display()
+            )
+        },
+    )?;
     match outcome {
         "completed" if summary.is_some() => Ok(()),
         "completed" => bail!(
@@ -1000,19 +1002,6 @@ fn bag_files(bag_dir: &Path) -> Vec<String> {
         .collect();
     files.sort();
     files
-}
-
-/// Writes `bytes` to `path` beside it first, then renames: a full disk leaves the old file
-/// (or none), never a truncated one, and the error says why.
-fn write_whole(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let partial = path.with_extension("json.partial");
-    let result = std::fs::File::create(&partial)
-        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
-        .and_then(|()| std::fs::rename(&partial, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result
 }
 
 /// `eots launch --check`: what [`run`] would need before it spawns anything, and what each node

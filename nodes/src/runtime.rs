@@ -443,10 +443,13 @@ fn print_help(name: &str, specs: &[ParamSpec]) {
 /// while writing leaves the previous version.
 pub fn write_stats(path: &str, stats: &impl serde::Serialize) -> Result<(), NodeError> {
     let text = serde_json::to_string_pretty(stats).map_err(|e| NodeError(e.to_string()))?;
+    replace_file(path, &(text + "\n")).map_err(|e| NodeError(format!("{path}: {e}")))
+}
+
+/// `text` into `path` beside it, then renamed over it: a reader never sees half a file.
+fn replace_file(path: &str, text: &str) -> std::io::Result<()> {
     let partial = format!("{path}.partial");
-    std::fs::write(&partial, text + "\n")
-        .and_then(|()| std::fs::rename(&partial, path))
-        .map_err(|e| NodeError(format!("{path}: {e}")))
+    std::fs::write(&partial, text).and_then(|()| std::fs::rename(&partial, path))
 }
 
 /// Writes stats files on a thread of its own, so a real-time loop never waits for the disk (a
@@ -469,10 +472,7 @@ impl BackgroundStats {
                         job = newer;
                     }
                     let (path, text) = job;
-                    let partial = format!("{path}.partial");
-                    if let Err(e) = std::fs::write(&partial, text)
-                        .and_then(|()| std::fs::rename(&partial, &path))
-                    {
+                    if let Err(e) = replace_file(&path, &text) {
                         let _ = writeln!(std::io::stderr(), "[WARN] [{name}]: {path}: {e}");
                     }
                 }
