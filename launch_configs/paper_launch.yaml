@@ -1,6 +1,7 @@
 # The default run of the node suite (`eots launch` with no file): the paper gimbal
 # (paper.yaml) under its standardized disturbance, in lockstep so the run is deterministic and
 # its LOS figures equal `eots simulate --duration 20` of the same config.
+# paper.launch.xml is its twin for `ros2 launch` (same nodes and parameters, tested).
 format: eots-launch/1
 description: >-
   Standardized paper profile -> disturbance_source -> gimbal_plant <-> stabilization_controller,

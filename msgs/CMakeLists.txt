@@ -1,6 +1,8 @@
 # The eots_msgs ROS 2 interface package: `colcon build --packages-select eots_msgs`.
 # The Rust crate in this directory (eots-msgs) embeds the same msg/*.msg files.
-cmake_minimum_required(VERSION 3.8)
+# 3.8 at least; policies of up to 3.31 (what msgs/build-python-types builds with), so that a
+# newer CMake does not warn that compatibility with < 3.10 goes away.
+cmake_minimum_required(VERSION 3.8...3.31)
 project(eots_msgs)
 
 find_package(ament_cmake REQUIRED)

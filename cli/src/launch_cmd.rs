@@ -41,7 +41,11 @@ pub struct LaunchArgs {
     pub json: bool,
     /// Only validate: the launch config, the gimbal config and profile it names, and the node
     /// executables; print `OK …` and exit 0, or one error line and exit 2. Starts no node and
-    /// opens no DDS (values under a node's `parameters` are checked by the node itself).
+    /// opens no DDS (values under a node's `parameters` are checked by the node itself). With
+    /// `--json`: one object listing the nodes a run would start, in start order, each with every
+    /// parameter it would get and its origin (`config`: the file's `parameters`; `launcher`:
+    /// added from the file's other fields; `run_folder`: a path in the run folder, shown under
+    /// `{run_dir}`).
     #[arg(long)]
     pub check: bool,
 }
@@ -427,6 +431,140 @@ fn node_bin(dir: &Path, exe: &str) -> Result<PathBuf> {
     Ok(p)
 }
 
+/// Where a node parameter of a run comes from (`eots launch --check --json` prints it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+enum ParamOrigin {
+    /// Written under the node's `parameters` in the launch config.
+    Config,
+    /// Added by `eots launch` from the config's other fields, unless `parameters` sets it:
+    /// `use_sim_time` and `lockstep` (from `time`), `duration_s`, `config_file` (from
+    /// `gimbal_config`), the implicit recorder's `topics` (from `record.topics`).
+    Launcher,
+    /// Added by `eots launch`, unless `parameters` sets it: a file in this run's folder
+    /// (`summary_path`, `stats_path`, the recorder's `path`), which only this launcher makes.
+    RunFolder,
+}
+
+#[derive(Debug, Clone)]
+struct ResolvedParam {
+    value: serde_yaml_ng::Value,
+    origin: ParamOrigin,
+}
+
+/// A node as `eots launch` starts it: its entry, name and every parameter it is given.
+#[derive(Debug, Clone)]
+struct ResolvedNode {
+    entry: NodeEntry,
+    name: String,
+    /// Not in the config's `nodes`: the recorder `eots launch` adds when `record` is on.
+    implicit: bool,
+    params: BTreeMap<String, ResolvedParam>,
+}
+
+/// The files of one run's folder that the nodes are told about.
+struct RunPaths {
+    run_dir: PathBuf,
+    summary: PathBuf,
+    bag: PathBuf,
+}
+
+/// Placeholder of the run folder in `eots launch --check --json`, which makes none.
+const RUN_DIR_PLACEHOLDER: &str = "{run_dir}";
+/// Placeholder of the run folder's name (`run-<date>-<time>`) inside `record.bag_dir`.
+const RUN_NAME_PLACEHOLDER: &str = "{run_name}";
+
+/// The nodes of a run in start order (consumers first, the source last) with every parameter
+/// they get: the one place that decides it, for [`run`] and for `--check --json` alike.
+fn resolve_nodes(
+    cfg: &LaunchConfig,
+    record: Option<&RecordConfig>,
+    gimbal_config: &str,
+    duration_s: f64,
+    paths: &RunPaths,
+) -> Result<Vec<ResolvedNode>> {
+    let lockstep = cfg.time == TimeMode::Lockstep;
+    let mut entries: Vec<(NodeEntry, bool)> =
+        cfg.nodes.iter().map(|n| (n.clone(), false)).collect();
+    if record.is_some() {
+        if !cfg.nodes.iter().any(|n| n.executable == "recorder") {
+            entries.insert(
+                0,
+                // Restarted like a loop node: it goes on in a new file of the same bag.
+                (
+                    NodeEntry {
+                        executable: "recorder".into(),
+                        name: None,
+                        restart: RestartPolicy::OnFailure,
+                        max_restarts: default_max_restarts(),
+                        parameters: BTreeMap::new(),
+                    },
+                    true,
+                ),
+            );
+        }
+    } else {
+        entries.retain(|(n, _)| n.executable != "recorder");
+    }
+    let mut out = Vec::new();
+    for (entry, implicit) in entries {
+        let name = entry.name.clone().unwrap_or(entry.executable.clone());
+        let mut params: BTreeMap<String, ResolvedParam> = entry
+            .parameters
+            .iter()
+            .map(|(k, v)| {
+                let p = ResolvedParam {
+                    value: v.clone(),
+                    origin: ParamOrigin::Config,
+                };
+                (k.clone(), p)
+            })
+            .collect();
+        let mut set = |k: &str, v: serde_yaml_ng::Value, origin: ParamOrigin| {
+            params
+                .entry(k.to_string())
+                .or_insert(ResolvedParam { value: v, origin });
+        };
+        use ParamOrigin::{Launcher, RunFolder};
+        let stats = || stats_path(&paths.run_dir, &name).into();
+        set("use_sim_time", lockstep.into(), Launcher);
+        match entry.executable.as_str() {
+            "gimbal_plant" => {
+                set("config_file", gimbal_config.into(), Launcher);
+                set("lockstep", lockstep.into(), Launcher);
+                set("duration_s", duration_s.into(), Launcher);
+                set("stats_path", stats(), RunFolder);
+            }
+            "stabilization_controller" => {
+                set("config_file", gimbal_config.into(), Launcher);
+                set("stats_path", stats(), RunFolder);
+            }
+            "disturbance_source" => set("config_file", gimbal_config.into(), Launcher),
+            "los_analyzer" => {
+                set("config_file", gimbal_config.into(), Launcher);
+                set("duration_s", duration_s.into(), Launcher);
+                let summary = paths.summary.display().to_string();
+                set("summary_path", summary.into(), RunFolder);
+            }
+            "recorder" => {
+                if implicit && let Some(r) = record {
+                    set("topics", serde_yaml_ng::to_value(&r.topics)?, Launcher);
+                }
+                set("path", paths.bag.display().to_string().into(), RunFolder);
+                set("stats_path", stats(), RunFolder);
+            }
+            _ => {}
+        }
+        out.push(ResolvedNode {
+            entry,
+            name,
+            implicit,
+            params,
+        });
+    }
+    Ok(out)
+}
+
 /// A ROS 2 parameters file for one node.
 fn write_params(
     path: &Path,
@@ -652,7 +790,9 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
             &gimbal_config,
             &bin_dir,
             duration_s,
-            record.is_some(),
+            record.as_ref(),
+            base_dir.as_deref(),
+            args.json,
         );
     }
     let out_root = match (&args.out_dir, &record, &base_dir) {
@@ -682,64 +822,19 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
     };
     let bag_path = bag_dir.join("run.mcap");
     let lockstep = cfg.time == TimeMode::Lockstep;
-
-    let mut entries = cfg.nodes.clone();
-    if let Some(r) = &record {
-        if !entries.iter().any(|n| n.executable == "recorder") {
-            entries.insert(
-                0,
-                // Restarted like a loop node: it goes on in a new file of the same bag.
-                NodeEntry {
-                    executable: "recorder".into(),
-                    name: None,
-                    restart: RestartPolicy::OnFailure,
-                    max_restarts: default_max_restarts(),
-                    parameters: BTreeMap::from([(
-                        "topics".to_string(),
-                        serde_yaml_ng::to_value(&r.topics)?,
-                    )]),
-                },
-            );
-        }
-    } else {
-        entries.retain(|n| n.executable != "recorder");
-    }
+    let paths = RunPaths {
+        run_dir: run_dir.clone(),
+        summary: summary_path.clone(),
+        bag: bag_path.clone(),
+    };
     let mut procs = Vec::new();
-    for e in entries {
-        let node_name = e.name.clone().unwrap_or(e.executable.clone());
-        let mut params = e.parameters.clone();
-        let mut set = |k: &str, v: serde_yaml_ng::Value| {
-            params.entry(k.to_string()).or_insert(v);
-        };
-        set("use_sim_time", lockstep.into());
-        match e.executable.as_str() {
-            "gimbal_plant" => {
-                set("config_file", gimbal_config.clone().into());
-                set("lockstep", lockstep.into());
-                set("duration_s", duration_s.into());
-                set("stats_path", stats_path(&run_dir, &node_name).into());
-            }
-            "stabilization_controller" => {
-                set("config_file", gimbal_config.clone().into());
-                set("stats_path", stats_path(&run_dir, &node_name).into());
-            }
-            "disturbance_source" => set("config_file", gimbal_config.clone().into()),
-            "los_analyzer" => {
-                set("config_file", gimbal_config.clone().into());
-                set("duration_s", duration_s.into());
-                set("summary_path", summary_path.display().to_string().into());
-            }
-            "recorder" => {
-                set("path", bag_path.display().to_string().into());
-                set("stats_path", stats_path(&run_dir, &node_name).into());
-            }
-            _ => {}
-        }
-        let params_file = run_dir.join(format!("{node_name}.params.yaml"));
-        write_params(&params_file, &node_name, &params)?;
+    for n in resolve_nodes(&cfg, record.as_ref(), &gimbal_config, duration_s, &paths)? {
+        let params_file = run_dir.join(format!("{}.params.yaml", n.name));
+        let values = n.params.into_iter().map(|(k, p)| (k, p.value)).collect();
+        write_params(&params_file, &n.name, &values)?;
         procs.push(Proc {
-            entry: e,
-            name: node_name,
+            entry: n.entry,
+            name: n.name,
             params_file,
             child: None,
             restarts: 0,
@@ -1005,26 +1100,84 @@ fn bag_files(bag_dir: &Path) -> Vec<String> {
 }
 
 /// `eots launch --check`: what [`run`] would need before it spawns anything, and what each node
-/// reads first (the gimbal config and its profile), without starting a node.
+/// reads first (the gimbal config and its profile), without starting a node. With `--json`, the
+/// nodes [`run`] would start, each with every parameter it would get and where that comes from
+/// (the run folder's paths as [`RUN_DIR_PLACEHOLDER`]).
+#[allow(clippy::too_many_arguments)]
 fn check(
     cfg: &LaunchConfig,
     name: &str,
     gimbal_config: &str,
     bin_dir: &Path,
     duration_s: f64,
-    record: bool,
+    record: Option<&RecordConfig>,
+    base_dir: Option<&Path>,
+    json: bool,
 ) -> Result<()> {
     let gimbal = (!gimbal_config.is_empty()).then_some(Path::new(gimbal_config));
     let loaded = eots_io::load_gimbal_config(gimbal)
         .map_err(|e| anyhow::anyhow!("{name}: gimbal_config: {e}"))?;
-    let mut executables: Vec<&str> = cfg.nodes.iter().map(|n| n.executable.as_str()).collect();
-    if record {
-        executables.push("recorder");
-    }
+    let run_dir = PathBuf::from(RUN_DIR_PLACEHOLDER);
+    let bag = match record.and_then(|r| r.bag_dir.as_ref()) {
+        None => run_dir.join("run.mcap"),
+        Some(d) => match base_dir {
+            Some(b) if d.is_relative() => b.join(d),
+            _ => d.clone(),
+        }
+        .join(RUN_NAME_PLACEHOLDER)
+        .join("run.mcap"),
+    };
+    let paths = RunPaths {
+        summary: run_dir.join("summary.json"),
+        run_dir,
+        bag,
+    };
+    let nodes = resolve_nodes(cfg, record, gimbal_config, duration_s, &paths)?;
+    let mut executables: Vec<&str> = nodes.iter().map(|n| n.entry.executable.as_str()).collect();
     executables.sort_unstable();
     executables.dedup();
     for exe in &executables {
         node_bin(bin_dir, exe).with_context(|| name.to_string())?;
+    }
+    if json {
+        let nodes: Vec<serde_json::Value> = nodes
+            .iter()
+            .map(|n| {
+                let params: serde_json::Map<String, serde_json::Value> = n
+                    .params
+                    .iter()
+                    .map(|(k, p)| {
+                        let v = serde_json::json!({
+                            "value": p.value,
+                            "origin": p.origin,
+                            "implicit": p.origin != ParamOrigin::Config,
+                        });
+                        (k.clone(), v)
+                    })
+                    .collect();
+                serde_json::json!({
+                    "executable": n.entry.executable,
+                    "name": n.name,
+                    "implicit": n.implicit,
+                    "restart": n.entry.restart,
+                    "max_restarts": n.entry.max_restarts,
+                    "parameters": params,
+                })
+            })
+            .collect();
+        let report = serde_json::json!({
+            "config": name,
+            "ok": true,
+            "time": cfg.time,
+            "duration_s": duration_s,
+            "gimbal_config": gimbal_config,
+            "gimbal_config_name": loaded.name,
+            "record": record.is_some(),
+            "run_dir": RUN_DIR_PLACEHOLDER,
+            "nodes": nodes,
+        });
+        println!("{report}");
+        return Ok(());
     }
     let time = match cfg.time {
         TimeMode::Lockstep => "lockstep",

@@ -1742,21 +1742,21 @@ fn node_params_file_faults_exit_2_before_dds() {
             PLANT_PARAMS
                 .replace("lockstep_timeout_s: 10.0", "lockstep_timeout_s: 10000")
                 .into_bytes(),
-            "lockstep_timeout_s must be in",
+            "parameter 'lockstep_timeout_s' must be in [0.1, 3600]",
         ),
         (
             "huge.yaml",
             PLANT_PARAMS
                 .replace("duration_s: 20.0", "duration_s: 1e300")
                 .into_bytes(),
-            "duration_s must be in",
+            "parameter 'duration_s' must be in",
         ),
         (
             "nan.yaml",
             PLANT_PARAMS
                 .replace("duration_s: 20.0", "duration_s: .nan")
                 .into_bytes(),
-            "duration_s must be in",
+            "parameter 'duration_s' must be in",
         ),
         (
             "typo.yaml",
@@ -1789,8 +1789,14 @@ fn node_ros_arguments_faults_exit_2_before_dds() {
     for (line, needle) in [
         ("--speed 3", "unexpected argument"),
         ("--ros-args -p", "needs a value"),
-        ("--ros-args -p duration_s:=-1", "duration_s must be in"),
-        ("--ros-args -p duration_s:=.inf", "duration_s must be in"),
+        (
+            "--ros-args -p duration_s:=-1",
+            "parameter 'duration_s' must be in [0, 1e7]",
+        ),
+        (
+            "--ros-args -p duration_s:=.inf",
+            "parameter 'duration_s' must be in",
+        ),
         ("--ros-args -p duration_s:=abc", "expected a double"),
         ("--ros-args --frobnicate", "unknown ROS argument"),
     ] {

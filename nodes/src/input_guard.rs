@@ -16,6 +16,7 @@ pub fn max_jump_param() -> ParamSpec {
         1.0,
         "refuse a sample stamped further than this past the last one, s",
     )
+    .range(1e-3, 1e6)
 }
 
 /// Why a sample was refused.

@@ -15,7 +15,7 @@ use ros2_client::{
 };
 use serde::{Serialize, de::DeserializeOwned};
 
-use crate::params::{ParamSpec, Validator};
+use crate::params::{self, ParamSpec, Validator};
 use crate::ros_args::{self, RosArgs};
 
 /// A node's failure to start or run: one line for the user, exit code 2.
@@ -155,25 +155,22 @@ impl RosNode {
         };
         let name = args.node_name.clone().unwrap_or(default_name.into());
         let namespace = args.namespace.clone().unwrap_or("/".into());
+        let specs: Vec<ParamSpec> = specs.iter().cloned().chain(params::common()).collect();
         let mut values: BTreeMap<String, ParameterValue> = specs
             .iter()
             .map(|s| (s.name.clone(), s.default.clone()))
             .collect();
-        values.insert("use_sim_time".into(), ParameterValue::Boolean(false));
-        values.insert("realtime_priority".into(), ParameterValue::Integer(0));
         for (k, v) in &args.parameters {
-            let Some(current) = values.get(k) else {
+            let Some(spec) = specs.iter().find(|s| &s.name == k) else {
                 return Err(NodeError(format!(
                     "parameter {k:?} is not a parameter of {name} (see --help)"
                 )));
             };
-            let v = crate::params::coerce(current, v)
-                .map_err(|reason| NodeError(format!("parameter {k}: {reason}")))?;
-            if k == "realtime_priority" {
-                crate::params::check_range(k, &v, 0.0, 99.0)
-                    .map_err(|reason| NodeError(format!("parameter {reason}")))?;
-            } else {
-                validate(k, &v).map_err(|reason| NodeError(format!("parameter {k}: {reason}")))?;
+            let v = params::coerce(&spec.default, v)
+                .map_err(|reason| NodeError(format!("parameter '{k}': {reason}")))?;
+            spec.descriptor().check_range(&v).map_err(NodeError)?;
+            if !params::common().iter().any(|c| &c.name == k) {
+                validate(k, &v).map_err(NodeError)?;
             }
             values.insert(k.clone(), v);
         }
@@ -196,19 +193,15 @@ impl RosNode {
                 let _ = tx.send((name.to_string(), value.clone()));
                 Ok(())
             }));
-        for (k, v) in &values {
-            if k != "use_sim_time" {
-                options = options.declare_parameter(k, v.clone());
-            }
+        for spec in &specs {
+            options =
+                options.declare_parameter_described(values[&spec.name].clone(), spec.descriptor());
         }
         let node_name = NodeName::new(&namespace, &name)
             .map_err(|e| NodeError(format!("node name {namespace}/{name}: {e:?}")))?;
         let mut node = context
             .new_node(node_name, options)
             .map_err(|e| NodeError(format!("cannot create node {name}: {e:?}")))?;
-        if let Some(ParameterValue::Boolean(b)) = values.get("use_sim_time") {
-            let _ = node.set_parameter("use_sim_time", ParameterValue::Boolean(*b));
-        }
         let spinner = node
             .spinner()
             .map_err(|e| NodeError(format!("cannot start the node's spinner: {e:?}")))?;
@@ -417,25 +410,22 @@ pub fn resolve_name(namespace: &str, node: &str, name: &str) -> String {
 }
 
 fn print_help(name: &str, specs: &[ParamSpec]) {
-    println!(
-        "{name}: a node of the eots suite. Usage: {name} [--ros-args [-r __node:=NAME] [-r __ns:=/NS] [-r FROM:=TO] [-p NAME:=VALUE] [--params-file FILE]]\n\nParameters:"
+    // Not println!, which panics when the reader went away (`--help | head`).
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(
+        out,
+        "{name}: a node of the eots suite. Usage: {name} [--ros-args [-r __node:=NAME] [-r __ns:=/NS] [-r FROM:=TO] [-p NAME:=VALUE] [--params-file FILE]]\n\nParameters ([live]: applied when set at run time; [start-up]: read-only once running):"
     );
-    for s in specs {
-        println!(
-            "  {:<28} {:<14} {}",
+    for s in specs.iter().chain(&params::common()) {
+        let _ = writeln!(
+            out,
+            "  {:<28} {:<14} {}{}",
             s.name,
-            crate::params::show(&s.default),
-            s.doc
+            params::show(&s.default),
+            s.doc,
+            s.help_suffix()
         );
     }
-    println!(
-        "  {:<28} {:<14} use /clock (rosgraph_msgs/msg/Clock) as time",
-        "use_sim_time", "false"
-    );
-    println!(
-        "  {:<28} {:<14} run under SCHED_FIFO at this priority (1-99; needs root), 0: normal",
-        "realtime_priority", "0"
-    );
 }
 
 /// Writes a node's end-of-run figures as pretty JSON to `path` (what `stats_path` names).

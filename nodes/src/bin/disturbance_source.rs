@@ -40,7 +40,8 @@ fn specs() -> Vec<ParamSpec> {
             "rate_hz",
             0.0,
             "synth: output rate, Hz (0: the config's plant rate)",
-        ),
+        )
+        .range(0.0, 1e6),
         params::integer(
             "seed",
             -1,
@@ -50,24 +51,27 @@ fn specs() -> Vec<ParamSpec> {
             "duration_s",
             0.0,
             "stop after this much signal time, s (0: endless)",
-        ),
+        )
+        .range(0.0, 1e9),
         params::double(
             "lookahead_s",
             0.02,
             "sim time: publish this far ahead of /clock, s",
-        ),
+        )
+        .range(1e-4, 10.0),
         params::string("bag", "", "replay: flight log path"),
         params::string(
             "bag_topic",
             "",
             "replay: Imu topic in the bag (\"\": the only one)",
         ),
-        params::double("rate_factor", 1.0, "replay: playback speed"),
+        params::double("rate_factor", 1.0, "replay: playback speed").range(1e-3, 1e3),
         params::double(
             "start_offset_s",
             0.0,
             "replay: skip this much of the log, s",
-        ),
+        )
+        .range(0.0, 1e9),
         params::boolean("loop", false, "replay: start over at the end"),
         params::boolean(
             "publish_clock",
@@ -83,12 +87,14 @@ fn specs() -> Vec<ParamSpec> {
             "wait_for_reader_s",
             5.0,
             "replay: wait this long for a matched reader before starting, s",
-        ),
+        )
+        .range(0.0, 3600.0),
         params::double(
             "start_delay_s",
             0.5,
             "replay: then wait this long, so the reader's side of the match completes too, s",
-        ),
+        )
+        .range(0.0, 3600.0),
         params::string(
             "input_topic",
             topics::PX4_ANGULAR_VELOCITY,
@@ -109,22 +115,16 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
         ("mode", ParameterValue::String(m))
             if !["synth", "replay", "relay"].contains(&m.as_str()) =>
         {
-            Err(format!("mode must be synth, replay or relay, got {m:?}"))
+            Err(format!(
+                "parameter 'mode' must be synth, replay or relay, got {m:?}"
+            ))
         }
-        ("stamps", ParameterValue::String(m)) if !["now", "recorded"].contains(&m.as_str()) => {
-            Err(format!("stamps must be now or recorded, got {m:?}"))
-        }
-        ("input_type", ParameterValue::String(m)) if !["px4", "imu"].contains(&m.as_str()) => {
-            Err(format!("input_type must be px4 or imu, got {m:?}"))
-        }
-        ("rate_hz", v) => params::check_range(name, v, 0.0, 1e6).map(|_| ()),
-        ("rate_factor", v) => params::check_range(name, v, 1e-3, 1e3).map(|_| ()),
-        ("duration_s" | "start_offset_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
-        ("lookahead_s", v) => params::check_range(name, v, 1e-4, 10.0).map(|_| ()),
-        ("max_stamp_jump_s", v) => params::check_range(name, v, 1e-3, 1e6).map(|_| ()),
-        ("wait_for_reader_s" | "start_delay_s", v) => {
-            params::check_range(name, v, 0.0, 3600.0).map(|_| ())
-        }
+        ("stamps", ParameterValue::String(m)) if !["now", "recorded"].contains(&m.as_str()) => Err(
+            format!("parameter 'stamps' must be now or recorded, got {m:?}"),
+        ),
+        ("input_type", ParameterValue::String(m)) if !["px4", "imu"].contains(&m.as_str()) => Err(
+            format!("parameter 'input_type' must be px4 or imu, got {m:?}"),
+        ),
         _ => Ok(()),
     }
 }

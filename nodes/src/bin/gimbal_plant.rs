@@ -24,7 +24,7 @@ use eots_nodes::runtime::{BackgroundStats, NodeError, RosNode, run_node, write_s
 use eots_nodes::sim_time::{header, wall_ns};
 use eots_nodes::wait::Waiter;
 use eots_nodes::{config, topics};
-use ros2_client::{ParameterValue, Publisher};
+use ros2_client::Publisher;
 
 const NAME: &str = "gimbal_plant";
 
@@ -47,17 +47,21 @@ fn specs() -> Vec<ParamSpec> {
             "duration_s",
             0.0,
             "stop after this simulated time, s (0: run until stopped)",
-        ),
+        )
+        .range(0.0, 1e7),
         params::double(
             "watchdog_timeout_s",
             0.05,
             "no command for this long: zero torque, s",
-        ),
+        )
+        .range(1e-3, 60.0)
+        .live(),
         params::double(
             "lockstep_timeout_s",
             10.0,
             "lockstep: give up when a command or disturbance sample is this late, s",
-        ),
+        )
+        .range(0.1, 3600.0),
         params::string(
             "payload_frame_id",
             "gimbal_payload",
@@ -70,16 +74,6 @@ fn specs() -> Vec<ParamSpec> {
         ),
         input_guard::max_jump_param(),
     ]
-}
-
-fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
-    match name {
-        "duration_s" => params::check_range(name, value, 0.0, 1e7).map(|_| ()),
-        "watchdog_timeout_s" => params::check_range(name, value, 1e-3, 60.0).map(|_| ()),
-        "lockstep_timeout_s" => params::check_range(name, value, 0.1, 3600.0).map(|_| ()),
-        "max_stamp_jump_s" => params::check_range(name, value, 1e-3, 1e6).map(|_| ()),
-        _ => Ok(()),
-    }
 }
 
 /// Disturbance samples at the plant rate, by index, for both gimbal axes.
@@ -196,7 +190,7 @@ fn main() {
 fn run() -> Result<(), NodeError> {
     let loaded = config::load_from_args(NAME).map_err(NodeError)?;
     let cfg: GimbalConfig = loaded.config.clone();
-    let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
+    let mut node = RosNode::start(NAME, &specs(), Arc::new(|_, _| Ok(())))?;
     let lockstep = node.param_bool("lockstep");
     let duration_s = node.param_f64("duration_s");
     let periods = (duration_s * cfg.loop_rate_hz).round() as u64;

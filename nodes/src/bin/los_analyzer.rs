@@ -42,58 +42,61 @@ fn specs(cfg: &eots_core::gimbal_config::GimbalConfig) -> Vec<ParamSpec> {
             "settle_s",
             cfg.simulation.settle_s,
             "left out of the run summary, s",
-        ),
+        )
+        .range(0.0, 1e9),
         params::double(
             "jitter_highpass_hz",
             cfg.simulation.jitter_highpass_hz,
             "jitter measured above this, Hz (0: about the mean)",
-        ),
-        params::double("window_s", 1.0, "sliding window of the running figures, s"),
+        )
+        .range(0.0, 1e4),
+        params::double("window_s", 1.0, "sliding window of the running figures, s")
+            .range(0.01, 3600.0)
+            .live(),
         params::double(
             "publish_rate_hz",
             2.0,
             "running figures per second of data time",
-        ),
+        )
+        .range(0.01, 1000.0)
+        .live(),
         params::integer(
             "psd_segment_length",
             512,
             "Welch segment length of the running PSD, samples",
-        ),
+        )
+        .int_range(8, 1 << 20)
+        .live(),
         params::double(
             "duration_s",
             0.0,
             "stop once this much data time has arrived, s (0: at shutdown)",
-        ),
+        )
+        .range(0.0, 1e9),
         params::string("summary_path", "", "write the run summary as JSON here"),
         params::double(
             "gap_periods",
             5.0,
             "a silence longer than this many loop periods is a gap",
-        ),
+        )
+        .range(1.01, 1e6)
+        .live(),
         input_guard::max_jump_param(),
         params::double(
             "command_gap_s",
             0.05,
             "real time: effort commands further apart than this (by their send times) are a gap, s",
-        ),
+        )
+        .range(1e-4, 3600.0)
+        .live(),
     ]
 }
 
 fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
     match (name, value) {
-        ("source", ParameterValue::String(s)) if s != "truth" && s != "gyro" => {
-            Err(format!("source must be truth or gyro, got {s:?}"))
-        }
-        ("window_s", v) => params::check_range(name, v, 0.01, 3600.0).map(|_| ()),
-        ("publish_rate_hz", v) => params::check_range(name, v, 0.01, 1000.0).map(|_| ()),
-        ("settle_s" | "duration_s", v) => params::check_range(name, v, 0.0, 1e9).map(|_| ()),
-        ("jitter_highpass_hz", v) => params::check_range(name, v, 0.0, 1e4).map(|_| ()),
-        ("gap_periods", v) => params::check_range(name, v, 1.01, 1e6).map(|_| ()),
-        ("command_gap_s", v) => params::check_range(name, v, 1e-4, 3600.0).map(|_| ()),
-        ("max_stamp_jump_s", v) => params::check_range(name, v, 1e-3, 1e6).map(|_| ()),
-        ("psd_segment_length", ParameterValue::Integer(n)) if !(8..=1 << 20).contains(n) => Err(
-            format!("psd_segment_length must be in [8, 1048576], got {n}"),
-        ),
+        ("source", ParameterValue::String(s)) if s != "truth" && s != "gyro" => Err(format!(
+            "parameter 'source' must be truth or gyro, got {s:?}"
+        )),
         _ => Ok(()),
     }
 }

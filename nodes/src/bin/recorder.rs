@@ -63,12 +63,15 @@ fn specs() -> Vec<ParamSpec> {
             "max_bag_size_bytes",
             0,
             "start a new file once one holds this many bytes (0: no size split; else at least 86016, as rosbag2)",
-        ),
+        )
+        .constraints("0 or at least 86016"),
         params::double(
             "max_bag_duration_s",
             0.0,
             "start a new file once one spans this many seconds (0: no duration split; else at least 1)",
-        ),
+        )
+        .range(0.0, 1e9)
+        .constraints("0 or at least 1"),
         params::string(
             "stats_path",
             "",
@@ -80,15 +83,15 @@ fn specs() -> Vec<ParamSpec> {
 fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
     match (name, value) {
         ("path", ParameterValue::String(p)) if !p.ends_with(".mcap") => {
-            Err(format!("path must end in .mcap, got {p:?}"))
+            Err(format!("parameter 'path' must end in .mcap, got {p:?}"))
         }
         ("max_bag_size_bytes", ParameterValue::Integer(n)) if *n != 0 && *n < MIN_SPLIT_BYTES => {
             Err(format!(
-                "max_bag_size_bytes must be 0 (no split) or at least {MIN_SPLIT_BYTES}, got {n}"
+                "parameter 'max_bag_size_bytes' must be 0 (no split) or at least {MIN_SPLIT_BYTES}, got {n}"
             ))
         }
         ("max_bag_duration_s", ParameterValue::Double(s)) if !(*s == 0.0 || *s >= 1.0) => Err(
-            format!("max_bag_duration_s must be 0 (no split) or at least 1 s, got {s}"),
+            format!("parameter 'max_bag_duration_s' must be 0 (no split) or at least 1 s, got {s}"),
         ),
         _ => Ok(()),
     }

@@ -11,7 +11,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use eots_core::gimbal_config::{AxisConfig, GimbalAxis, GimbalConfig, shape_from_key};
+use eots_core::gimbal_config::{AxisConfig, ConfigError, GimbalAxis, GimbalConfig, shape_from_key};
 use eots_core::rate_loop::DiscreteRateController;
 use eots_core::simulate::loop_is_stable;
 use eots_msgs::sensor_msgs::Imu;
@@ -30,40 +30,61 @@ const NAME: &str = "stabilization_controller";
 /// setting them, so the two cannot drift apart. (`<axis>.shape` is the one string.)
 type Get = fn(&AxisConfig) -> f64;
 type Set = fn(&mut AxisConfig, f64);
-const NUMERIC_GAINS: [(&str, &str, Get, Set); 6] = [
+/// Where each lives in the gimbal config (`<axis>.<section>.<field>`), so a config check's
+/// refusal can name the parameter.
+#[derive(Clone, Copy, PartialEq)]
+enum Section {
+    Controller,
+    Actuator,
+}
+/// Frequencies: `[0, Nyquist]`, and > 0 where the shape uses them.
+const HZ: bool = true;
+const NUMERIC_GAINS: [(&str, &str, bool, Section, Get, Set); 6] = [
     (
         "kp_nm_s_per_rad",
         "proportional gain, N·m·s/rad",
+        false,
+        Section::Controller,
         |a| a.controller.kp_nm_s_per_rad,
         |a, x| a.controller.kp_nm_s_per_rad = x,
     ),
     (
         "integrator_hz",
         "PI corner, Hz",
+        HZ,
+        Section::Controller,
         |a| a.controller.integrator_hz,
         |a, x| a.controller.integrator_hz = x,
     ),
     (
         "boost_hz",
         "low-frequency boost (LPF) corner, Hz",
+        HZ,
+        Section::Controller,
         |a| a.controller.boost_hz,
         |a, x| a.controller.boost_hz = x,
     ),
     (
         "lead_zero_hz",
         "lead zero, Hz",
+        HZ,
+        Section::Controller,
         |a| a.controller.lead_zero_hz,
         |a, x| a.controller.lead_zero_hz = x,
     ),
     (
         "lead_pole_hz",
         "lead pole, Hz",
+        HZ,
+        Section::Controller,
         |a| a.controller.lead_pole_hz,
         |a, x| a.controller.lead_pole_hz = x,
     ),
     (
         "torque_limit_nm",
         "output saturation, N·m",
+        false,
+        Section::Actuator,
         |a| a.actuator.torque_limit_nm,
         |a, x| a.actuator.torque_limit_nm = x,
     ),
@@ -80,49 +101,73 @@ fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
             "stale_timeout_s",
             0.05,
             "gyro silence after which effort is zeroed, s",
-        ),
+        )
+        .range(1e-3, 10.0)
+        .live(),
         params::boolean(
             "follow_rate_command",
             false,
             "track gimbal/rate_command instead of zero rate",
-        ),
+        )
+        .live(),
         params::double(
             "max_rate_command_rad_s",
             1.0,
             "refuse rate commands beyond this, rad/s (a stray publisher cannot slew the gimbal faster)",
-        ),
+        )
+        .range(1e-3, 1e3)
+        .live(),
         params::double(
             "gyro_range_rad_s",
             34.9,
             "refuse gyro samples beyond this, rad/s (the gyro's full scale: 2000 deg/s)",
-        ),
+        )
+        .range(1e-3, 1e3)
+        .live(),
         params::double(
             "max_gyro_age_s",
             0.003,
             "real time: act only on gyro samples stamped at most this long ago, s (0: any age; the gyro's clock must be this machine's)",
-        ),
+        )
+        .range(0.0, 10.0)
+        .live(),
         params::double(
             "start_ramp_s",
             0.1,
             "joining a running loop: ramp the rate error from zero over this long, s",
-        ),
+        )
+        .range(0.0, 10.0)
+        .live(),
         params::string(
             "stats_path",
             "",
             "JSON file of what the controller saw of its gyro: updates, stale and refused samples, gaps (written when one ends, and at exit)",
         ),
-        input_guard::max_jump_param(),
+        // Read for every sample: a change applies at once.
+        input_guard::max_jump_param().live(),
     ];
     for axis in GimbalAxis::ALL {
         let a = cfg.axis(axis);
         let p = |field: &str| format!("{}.{field}", axis.name());
-        v.push(params::string(
-            p("shape"),
-            a.controller.shape.key(),
-            "p, pi, pi_lpf, pi_lead or pi_lpf_lead",
-        ));
-        for (field, doc, get, _) in NUMERIC_GAINS {
-            v.push(params::double(p(field), get(a), doc));
+        v.push(
+            params::string(
+                p("shape"),
+                a.controller.shape.key(),
+                "controller shape: p, pi, pi_lpf, pi_lead or pi_lpf_lead",
+            )
+            .constraints("the loop must stay stable")
+            .live(),
+        );
+        let nyquist_hz = cfg.loop_rate_hz / 2.0;
+        for (field, doc, hz, _, get, _) in NUMERIC_GAINS {
+            let spec = params::double(p(field), get(a), doc).live();
+            v.push(if hz {
+                spec.range(0.0, nyquist_hz).constraints(
+                    "> 0 where the shape uses it; lead_zero_hz < lead_pole_hz; the loop must stay stable",
+                )
+            } else {
+                spec.constraints("> 0; the loop must stay stable")
+            });
         }
     }
     v
@@ -146,7 +191,7 @@ fn apply(
 fn check_stable(cfg: GimbalConfig, axis: GimbalAxis, name: &str) -> Result<GimbalConfig, String> {
     if !loop_is_stable(&cfg.axis_loop(axis), &cfg.timing()) {
         return Err(format!(
-            "{name}: the {} loop would be unstable (its impulse response does not die out)",
+            "parameter '{name}': the {} loop would be unstable (its impulse response does not die out)",
             axis.name()
         ));
     }
@@ -160,40 +205,61 @@ fn apply_field(
     value: &ParameterValue,
 ) -> Result<(GimbalConfig, Option<GimbalAxis>), String> {
     let mut cfg = config.clone();
+    // The scalar limits are checked by their declared ranges; only the gains need the config.
     let Some((axis_name, field)) = name.split_once('.') else {
-        return match name {
-            "stale_timeout_s" => params::check_range(name, value, 1e-3, 10.0).map(|_| (cfg, None)),
-            "max_rate_command_rad_s" | "gyro_range_rad_s" => {
-                params::check_range(name, value, 1e-3, 1e3).map(|_| (cfg, None))
-            }
-            "max_stamp_jump_s" => params::check_range(name, value, 1e-3, 1e6).map(|_| (cfg, None)),
-            "max_gyro_age_s" => params::check_range(name, value, 0.0, 10.0).map(|_| (cfg, None)),
-            "start_ramp_s" => params::check_range(name, value, 0.0, 10.0).map(|_| (cfg, None)),
-            _ => Ok((cfg, None)),
-        };
+        return Ok((cfg, None));
     };
     let axis = match axis_name {
         "pan" => GimbalAxis::Pan,
         "tilt" => GimbalAxis::Tilt,
-        _ => return Err(format!("unknown parameter {name}")),
+        _ => return Err(format!("unknown parameter '{name}'")),
     };
     let a = cfg.axis_mut(axis);
     if field == "shape" {
         let ParameterValue::String(key) = value else {
-            return Err(format!("{name} must be a string"));
+            return Err(format!("parameter '{name}' must be a string"));
         };
         a.controller.shape = shape_from_key(key).ok_or_else(|| {
-            format!("{name}: unknown shape {key:?} (p, pi, pi_lpf, pi_lead, pi_lpf_lead)")
+            format!(
+                "parameter '{name}': unknown shape {key:?} (p, pi, pi_lpf, pi_lead, pi_lpf_lead)"
+            )
         })?;
     } else {
-        let (_, _, _, set) = NUMERIC_GAINS
+        let (.., set) = NUMERIC_GAINS
             .iter()
             .find(|(f, ..)| *f == field)
-            .ok_or_else(|| format!("unknown parameter {name}"))?;
-        set(a, params::check_range(name, value, f64::MIN, f64::MAX)?);
+            .ok_or_else(|| format!("unknown parameter '{name}'"))?;
+        let x = match value {
+            ParameterValue::Double(x) => *x,
+            // `-p pan.kp_nm_s_per_rad:=2` on the command line
+            ParameterValue::Integer(i) => *i as f64,
+            _ => return Err(format!("parameter '{name}' must be a double")),
+        };
+        set(a, x);
     }
-    cfg.validate().map_err(|e| e.to_string())?;
+    cfg.validate().map_err(config_error_as_parameter)?;
     Ok((cfg, Some(axis)))
+}
+
+/// A gimbal config refusal (`pan.controller.lead_pole_hz: must be ...`) in the words of the
+/// parameter it concerns (`parameter 'pan.lead_pole_hz' must be ...`).
+fn config_error_as_parameter(e: ConfigError) -> String {
+    let ConfigError::Invalid { field, reason } = &e else {
+        return e.to_string();
+    };
+    let parameter = field.split_once('.').and_then(|(axis, rest)| {
+        NUMERIC_GAINS.iter().find_map(|(name, _, _, section, ..)| {
+            let path = match section {
+                Section::Controller => format!("controller.{name}"),
+                Section::Actuator => format!("actuator.{name}"),
+            };
+            (path == rest).then(|| format!("{axis}.{name}"))
+        })
+    });
+    match parameter {
+        Some(p) => format!("parameter '{p}' {reason}"),
+        None => e.to_string(),
+    }
 }
 
 fn main() {
@@ -207,14 +273,12 @@ fn run() -> Result<(), NodeError> {
     let mut start = loaded.config.clone();
     let mut touched = Vec::new();
     for (k, v) in &config::args_parameters(NAME) {
-        let (cfg, axis) =
-            apply_field(&start, k, v).map_err(|e| NodeError(format!("parameter {k}: {e}")))?;
+        let (cfg, axis) = apply_field(&start, k, v).map_err(NodeError)?;
         start = cfg;
         touched.extend(axis.map(|a| (a, k.clone())));
     }
     for (axis, name) in touched {
-        start =
-            check_stable(start, axis, &name).map_err(|e| NodeError(format!("parameter {e}")))?;
+        start = check_stable(start, axis, &name).map_err(NodeError)?;
     }
     let shared = Arc::new(Mutex::new(start.clone()));
     let for_validator = Arc::clone(&shared);
@@ -621,6 +685,28 @@ mod tests {
             ParameterValue::Double(0.1),
             "unknown parameter",
         );
-        assert!(apply(&cfg, "stale_timeout_s", &ParameterValue::Double(0.0)).is_err());
+        // Refusals name the ROS parameter, not the config path.
+        refused(
+            "pan.kp_nm_s_per_rad",
+            ParameterValue::Double(-1.0),
+            "parameter 'pan.kp_nm_s_per_rad' must be a finite number > 0",
+        );
+        refused(
+            "tilt.lead_pole_hz",
+            ParameterValue::Double(5.0),
+            "parameter 'tilt.lead_pole_hz' must be above",
+        );
+        // The scalar limits are refused by their declared range (the parameter store checks it).
+        let stale = specs(&cfg)
+            .into_iter()
+            .find(|s| s.name == "stale_timeout_s")
+            .unwrap();
+        assert!(stale.live);
+        assert!(
+            stale
+                .descriptor()
+                .check_range(&ParameterValue::Double(0.0))
+                .is_err()
+        );
     }
 }
