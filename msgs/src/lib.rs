@@ -118,6 +118,35 @@ ros_message!(
     eots_msgs::PsdFrame
 );
 
+/// The RIHS01 type hash of the message type `type_name` (`pkg/msg/Type`), for every type this
+/// crate defines; `None` for a type it does not know. Endpoints announce it in discovery.
+pub fn type_hash(type_name: &str) -> Option<&'static str> {
+    macro_rules! lookup {
+        ($($ty:ty),*) => {
+            $(if type_name == <$ty as RosMessage>::TYPE_NAME {
+                return Some(<$ty as RosMessage>::TYPE_HASH);
+            })*
+        };
+    }
+    lookup!(
+        builtin_interfaces::Time,
+        std_msgs::Header,
+        std_msgs::Float64MultiArray,
+        std_msgs::MultiArrayLayout,
+        std_msgs::MultiArrayDimension,
+        geometry_msgs::Vector3,
+        geometry_msgs::Quaternion,
+        sensor_msgs::Imu,
+        sensor_msgs::JointState,
+        rosgraph_msgs::Clock,
+        px4_msgs::VehicleAngularVelocity,
+        eots_msgs::LosError,
+        eots_msgs::LosStatistics,
+        eots_msgs::PsdFrame
+    );
+    None
+}
+
 /// The complete `ros2msg` schema text of `sensor_msgs/msg/Imu`, what an MCAP schema record for
 /// an Imu channel holds.
 pub fn imu_ros2msg_schema() -> String {

@@ -695,3 +695,18 @@ fn float64_multi_array_from_data_has_an_empty_layout() {
     assert_eq!(command.layout, MultiArrayLayout::default());
     assert!(command.layout.dim.is_empty() && command.layout.data_offset == 0);
 }
+
+/// `type_hash` (what endpoints announce in discovery) knows every type, by its name.
+#[test]
+fn every_type_hash_is_found_by_its_name() {
+    fn check<T: RosMessage>() {
+        assert_eq!(
+            eots_msgs::type_hash(T::TYPE_NAME),
+            Some(T::TYPE_HASH),
+            "{}",
+            T::TYPE_NAME
+        );
+    }
+    for_every_type!(check);
+    assert_eq!(eots_msgs::type_hash("std_msgs/msg/String"), None);
+}

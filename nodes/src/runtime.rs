@@ -309,8 +309,14 @@ impl RosNode {
         let (package, rest) = type_name
             .split_once("/msg/")
             .ok_or_else(|| NodeError(format!("type name {type_name:?} is not pkg/msg/Type")))?;
+        // Every endpoint announces its type's RIHS01 hash in discovery, as Jazzy's do (`ros2
+        // topic info -v`); a type eots-msgs does not know gets none.
+        let mut ros_type = MessageTypeName::new(package, rest);
+        if let Some(hash) = eots_msgs::type_hash(type_name) {
+            ros_type = ros_type.with_type_hash(hash);
+        }
         self.node
-            .create_topic(&ros_name, MessageTypeName::new(package, rest), qos)
+            .create_topic(&ros_name, ros_type, qos)
             .map_err(|e| NodeError(format!("topic {full}: {e:?}")))
     }
 
