@@ -51,6 +51,9 @@ pub enum History {
     KeepLast { depth: u32 },
     /// Keep every sample (within resource limits); recorded with depth 0, as rclcpp's `KeepAll`.
     KeepAll,
+    /// Not known: DDS discovery does not carry a publisher's history, so rosbag2 records a
+    /// discovered publisher as `history: unknown`, `depth: 0`, and so do we.
+    Unknown,
 }
 
 impl Default for History {
@@ -108,6 +111,7 @@ impl OfferedQos {
         let mut q = OfferedQos::default();
         let mut depth = None;
         let mut keep_all = false;
+        let mut unknown = false;
         for line in text.lines() {
             let line = line.trim_start_matches(['-', ' ']);
             if line.starts_with("- ") || line.is_empty() {
@@ -121,6 +125,7 @@ impl OfferedQos {
                 }
                 Some(("durability", "volatile")) => q.durability = Durability::Volatile,
                 Some(("history", "keep_all")) => keep_all = true,
+                Some(("history", "unknown")) => unknown = true,
                 Some(("depth", d)) if depth.is_none() => depth = d.parse().ok(),
                 _ => {}
             }
@@ -131,6 +136,8 @@ impl OfferedQos {
         }
         q.history = if keep_all {
             History::KeepAll
+        } else if unknown {
+            History::Unknown
         } else {
             History::KeepLast {
                 depth: depth.unwrap_or(10),
@@ -165,6 +172,7 @@ impl OfferedQos {
         let (history, depth) = match self.history {
             History::KeepLast { depth } => ("keep_last", depth),
             History::KeepAll => ("keep_all", 0),
+            History::Unknown => ("unknown", 0),
         };
         QosProfile {
             history,
@@ -252,5 +260,19 @@ mod tests {
             all.to_yaml()
                 .starts_with("- history: keep_all\n  depth: 0\n")
         );
+    }
+
+    #[test]
+    fn a_discovered_publisher_is_recorded_with_unknown_history_and_read_back() {
+        let discovered = OfferedQos {
+            history: History::Unknown,
+            ..OfferedQos::reliable(1).transient_local()
+        };
+        let text = discovered.to_yaml();
+        assert!(
+            text.starts_with("- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: transient_local\n"),
+            "{text}"
+        );
+        assert_eq!(OfferedQos::from_rosbag2_yaml(&text), discovered);
     }
 }

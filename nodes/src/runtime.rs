@@ -126,6 +126,8 @@ pub fn shutdown_flag() -> Result<Arc<AtomicBool>, NodeError> {
 /// A running node: the ros2-client node with its spinner thread, its parameters and names.
 pub struct RosNode {
     pub node: Node,
+    /// The DDS participant, for what discovery knows (the QoS a remote publisher offers).
+    participant: ros2_client::dds::rustdds::DomainParticipant,
     pub args: RosArgs,
     namespace: String,
     name: String,
@@ -218,6 +220,7 @@ impl RosNode {
             _ => LogLevel::Info,
         };
         Ok(RosNode {
+            participant: context.domain_participant(),
             node,
             args,
             namespace,
@@ -230,6 +233,11 @@ impl RosNode {
 
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// The node's DDS participant (a handle: cheap to clone, shared with the node).
+    pub fn domain_participant(&self) -> ros2_client::dds::rustdds::DomainParticipant {
+        self.participant.clone()
     }
 
     pub fn running(&self) -> bool {

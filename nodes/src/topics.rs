@@ -1,6 +1,10 @@
 //! Topic names (relative, so `__ns:=` moves the whole suite), message types and QoS of the suite.
-//! The README's topic table is this file.
+//! The README's topic table is this file; [`SUITE`] is what every publisher and the recorder use.
 
+use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
+use eots_msgs::rosgraph_msgs::Clock;
+use eots_msgs::sensor_msgs::{Imu, JointState};
+use eots_msgs::std_msgs::Float64MultiArray;
 use ros2_client::QosProfile;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 
@@ -27,6 +31,71 @@ pub const LOS_PSD: &str = "los/psd";
 pub const CLOCK: &str = "/clock";
 /// PX4's body rate over the uXRCE-DDS bridge (`px4_msgs/msg/VehicleAngularVelocity`).
 pub const PX4_ANGULAR_VELOCITY: &str = "/fmu/out/vehicle_angular_velocity";
+
+/// A topic of the suite: its type and the QoS its publisher offers.
+#[derive(Debug, Clone, Copy)]
+pub struct SuiteTopic {
+    pub name: &'static str,
+    pub type_name: &'static str,
+    /// The publisher's QoS, by time base (`true`: sim time / lockstep).
+    pub offered: fn(bool) -> QosProfile,
+}
+
+/// Every topic the suite publishes: the one table the publishers and the recorder read, so a
+/// bag says what was offered even for a topic whose publisher it never saw.
+pub const SUITE: [SuiteTopic; 8] = [
+    SuiteTopic {
+        name: BASE_IMU,
+        type_name: Imu::TYPE_NAME,
+        offered: loop_stream,
+    },
+    SuiteTopic {
+        name: GYRO,
+        type_name: Imu::TYPE_NAME,
+        offered: loop_stream,
+    },
+    SuiteTopic {
+        name: JOINT_STATES,
+        type_name: JointState::TYPE_NAME,
+        offered: |_| state_stream(),
+    },
+    SuiteTopic {
+        name: EFFORT,
+        type_name: Float64MultiArray::TYPE_NAME,
+        offered: loop_stream,
+    },
+    SuiteTopic {
+        name: LOS_ERROR,
+        type_name: LosError::TYPE_NAME,
+        offered: loop_stream,
+    },
+    SuiteTopic {
+        name: LOS_STATISTICS,
+        type_name: LosStatistics::TYPE_NAME,
+        offered: |_| reliable(),
+    },
+    SuiteTopic {
+        name: LOS_PSD,
+        type_name: PsdFrame::TYPE_NAME,
+        offered: |_| reliable(),
+    },
+    SuiteTopic {
+        name: CLOCK,
+        type_name: Clock::TYPE_NAME,
+        offered: |_| reliable(),
+    },
+];
+
+/// The suite's topic `name` (as [`SUITE`] spells it), if it is one.
+pub fn suite_topic(name: &str) -> Option<&'static SuiteTopic> {
+    SUITE.iter().find(|t| t.name == name)
+}
+
+/// The QoS the suite's publisher of `name` offers (`on_sim_time`: lockstep); [`reliable`] for a
+/// name that is not in [`SUITE`].
+pub fn offered_qos(name: &str, on_sim_time: bool) -> QosProfile {
+    suite_topic(name).map_or_else(reliable, |t| (t.offered)(on_sim_time))
+}
 
 /// How many samples a 1 kHz stream's writer keeps: 10 s of the loop. It is how far a live
 /// reliable reader may fall behind, or how long a lost datagram may wait for its repair, before

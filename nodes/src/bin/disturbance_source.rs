@@ -135,7 +135,10 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
-    let out = node.publisher::<Imu>(topics::BASE_IMU, topics::loop_stream(node.use_sim_time()))?;
+    let out = node.publisher::<Imu>(
+        topics::BASE_IMU,
+        topics::offered_qos(topics::BASE_IMU, node.use_sim_time()),
+    )?;
     match node.param_string("mode").as_str() {
         "synth" => synth(&mut node, &out),
         "replay" => replay(&mut node, &out),
@@ -301,7 +304,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     }
     let frame = node.param_string("frame_id");
     let clock_pub: Option<Publisher<Clock>> = if node.param_bool("publish_clock") {
-        Some(node.publisher::<Clock>(topics::CLOCK, topics::reliable())?)
+        Some(node.publisher::<Clock>(topics::CLOCK, topics::offered_qos(topics::CLOCK, true))?)
     } else {
         None
     };

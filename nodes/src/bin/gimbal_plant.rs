@@ -207,10 +207,17 @@ fn run() -> Result<(), NodeError> {
         topics::loop_stream_reader(lockstep),
     )?;
     let out = Outputs {
-        clock: node.publisher::<Clock>(topics::CLOCK, topics::reliable())?,
-        gyro: node.publisher::<Imu>(topics::GYRO, topics::loop_stream(lockstep))?,
-        joints: node.publisher::<JointState>(topics::JOINT_STATES, topics::state_stream())?,
-        los: node.publisher::<LosError>(topics::LOS_ERROR, topics::loop_stream(lockstep))?,
+        clock: node
+            .publisher::<Clock>(topics::CLOCK, topics::offered_qos(topics::CLOCK, lockstep))?,
+        gyro: node.publisher::<Imu>(topics::GYRO, topics::offered_qos(topics::GYRO, lockstep))?,
+        joints: node.publisher::<JointState>(
+            topics::JOINT_STATES,
+            topics::offered_qos(topics::JOINT_STATES, lockstep),
+        )?,
+        los: node.publisher::<LosError>(
+            topics::LOS_ERROR,
+            topics::offered_qos(topics::LOS_ERROR, lockstep),
+        )?,
         frame: node.param_string("payload_frame_id"),
     };
     let mut waiter = Waiter::new()?;

@@ -178,8 +178,14 @@ fn run() -> Result<(), NodeError> {
     let mut node = RosNode::start(NAME, &specs(cfg), Arc::new(validate))?;
     let rate_hz = cfg.loop_rate_hz;
     let from_gyro = node.param_string("source") == "gyro";
-    let stats_pub = node.publisher::<LosStatistics>(topics::LOS_STATISTICS, topics::reliable())?;
-    let psd_pub = node.publisher::<PsdFrame>(topics::LOS_PSD, topics::reliable())?;
+    let stats_pub = node.publisher::<LosStatistics>(
+        topics::LOS_STATISTICS,
+        topics::offered_qos(topics::LOS_STATISTICS, node.use_sim_time()),
+    )?;
+    let psd_pub = node.publisher::<PsdFrame>(
+        topics::LOS_PSD,
+        topics::offered_qos(topics::LOS_PSD, node.use_sim_time()),
+    )?;
     let mut waiter = Waiter::new()?;
     let mut truth_sub = None;
     let mut gyro_sub = None;

@@ -17,7 +17,9 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use eots_io::{BagWriter, BagWriterOptions, OfferedQos, SplitPolicy, TopicId};
+use eots_io::{
+    BagWriter, BagWriterOptions, Durability, History, OfferedQos, Reliability, SplitPolicy, TopicId,
+};
 use eots_msgs::RosMessage;
 use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
 use eots_msgs::rosgraph_msgs::Clock;
@@ -28,21 +30,40 @@ use eots_nodes::runtime::{NodeError, RosNode, peak_rss_kib, run_node, write_stat
 use eots_nodes::sim_time::wall_ns;
 use eots_nodes::topics;
 use eots_nodes::wait::Waiter;
+use ros2_client::dds::rustdds::DomainParticipant;
+use ros2_client::ros2::QosPolicies;
 use ros2_client::{Gid, MessageInfo, ParameterValue};
 
 const NAME: &str = "recorder";
 
-/// The suite's topics and their types: what `topics` may name without a `:TYPE` suffix.
-const SUITE: [(&str, &str); 8] = [
-    (topics::BASE_IMU, Imu::TYPE_NAME),
-    (topics::GYRO, Imu::TYPE_NAME),
-    (topics::JOINT_STATES, JointState::TYPE_NAME),
-    (topics::EFFORT, Float64MultiArray::TYPE_NAME),
-    (topics::LOS_ERROR, LosError::TYPE_NAME),
-    (topics::LOS_STATISTICS, LosStatistics::TYPE_NAME),
-    (topics::LOS_PSD, PsdFrame::TYPE_NAME),
-    (topics::CLOCK, Clock::TYPE_NAME),
-];
+/// The suite's topic that `name` resolves to in this node's namespace, if any.
+fn suite_topic_of(node: &RosNode, name: &str) -> Option<&'static topics::SuiteTopic> {
+    let resolved = node.resolve(name);
+    topics::SUITE
+        .iter()
+        .find(|t| node.resolve(t.name) == resolved)
+}
+
+/// A QoS profile of ours as rosbag2 records it.
+fn offered_from_profile(q: &ros2_client::QosProfile) -> OfferedQos {
+    use ros2_client::qos;
+    OfferedQos {
+        reliability: match q.reliability {
+            qos::Reliability::BestEffort => Reliability::BestEffort,
+            qos::Reliability::Reliable { .. } => Reliability::Reliable,
+        },
+        durability: match q.durability {
+            qos::Durability::Volatile => Durability::Volatile,
+            qos::Durability::TransientLocal => Durability::TransientLocal,
+        },
+        history: match q.history {
+            qos::History::KeepLast { depth } => History::KeepLast {
+                depth: depth.min(u32::MAX as usize) as u32,
+            },
+            qos::History::KeepAll => History::KeepAll,
+        },
+    }
+}
 
 /// rosbag2's smallest `--max-bag-size`.
 const MIN_SPLIT_BYTES: i64 = 86_016;
@@ -124,20 +145,75 @@ impl TopicTally {
     }
 }
 
-/// One recorded topic: drains its subscription into the bag.
-type Drain = Box<dyn FnMut(&mut BagWriter, &mut TopicTally) -> Result<(), NodeError>>;
+/// One recorded topic: drains its subscription into the bag. With `closing`, a topic that got no
+/// sample is still added to the bag, so `metadata.yaml` lists every recorded topic.
+type Drain = Box<dyn FnMut(&mut BagWriter, &mut TopicTally, bool) -> Result<(), NodeError>>;
 
+/// What a recorded topic's channel says its publisher offered, as rosbag2 records it: the QoS
+/// discovery reports for the topic's first publisher (reliability and durability; DDS discovery
+/// carries no history, so `history: unknown`, depth 0, as rosbag2 writes for a discovered
+/// publisher), else, for a topic no publisher was seen on, the QoS the suite's table says its
+/// publisher offers (`fallback`).
+struct OfferLookup {
+    participant: DomainParticipant,
+    dds_topic: String,
+    fallback: OfferedQos,
+}
+
+impl OfferLookup {
+    fn offered(&self) -> OfferedQos {
+        self.participant
+            .discovered_writers()
+            .iter()
+            .find(|w| w.publication_topic_data.topic_name == self.dds_topic)
+            .map(|w| offered_from_discovery(&w.publication_topic_data.qos()))
+            .unwrap_or(self.fallback)
+    }
+}
+
+fn offered_from_discovery(q: &QosPolicies) -> OfferedQos {
+    use ros2_client::ros2::policy;
+    OfferedQos {
+        // A writer that announces no reliability is reliable (DDS default for writers).
+        reliability: match q.reliability() {
+            Some(policy::Reliability::BestEffort) => Reliability::BestEffort,
+            _ => Reliability::Reliable,
+        },
+        durability: match q.durability() {
+            None | Some(policy::Durability::Volatile) => Durability::Volatile,
+            // rosbag2 has no transient or persistent: both keep history for late joiners.
+            Some(_) => Durability::TransientLocal,
+        },
+        history: match q.history() {
+            Some(policy::History::KeepLast { depth }) => History::KeepLast {
+                depth: depth.max(0) as u32,
+            },
+            Some(policy::History::KeepAll) => History::KeepAll,
+            None => History::Unknown,
+        },
+    }
+}
+
+/// `fallback`: what the suite's publisher of the topic offers (rclcpp's default for a topic
+/// that is not the suite's).
 fn recorder_for<M: RosMessage + 'static>(
     node: &mut RosNode,
     waiter: &mut Waiter,
-    bag: &mut BagWriter,
     name: &str,
+    fallback: OfferedQos,
 ) -> Result<Drain, NodeError> {
     let mut sub = node.subscription::<M>(name, M::TYPE_NAME, topics::reliable_reader(10_000))?;
     waiter.watch(&mut sub)?;
-    let id: TopicId = bag.add_topic::<M>(&node.resolve(name), OfferedQos::reliable(100))?;
+    let resolved = node.resolve(name);
+    let offer = OfferLookup {
+        participant: node.domain_participant(),
+        dds_topic: format!("rt{resolved}"),
+        fallback,
+    };
+    // The channel is made at the first sample, once its publisher has been discovered.
+    let mut id: Option<TopicId> = None;
     Ok(Box::new(
-        move |bag: &mut BagWriter, tally: &mut TopicTally| {
+        move |bag: &mut BagWriter, tally: &mut TopicTally, closing: bool| {
             loop {
                 match sub.take() {
                     Ok(Some((msg, info))) => {
@@ -149,22 +225,34 @@ fn recorder_for<M: RosMessage + 'static>(
                             .filter(|t| *t >= 0)
                             .unwrap_or(log_ns);
                         tally.note(&info);
-                        bag.write(id, log_ns, publish_ns, &msg)?;
+                        let topic = match id {
+                            Some(id) => id,
+                            None => *id.insert(bag.add_topic::<M>(&resolved, offer.offered())?),
+                        };
+                        bag.write(topic, log_ns, publish_ns, &msg)?;
                     }
-                    Ok(None) => return Ok(()),
+                    Ok(None) => break,
                     Err(e) => {
                         return Err(NodeError(format!("cannot take a sample: {e:?}")));
                     }
                 }
             }
+            if closing && id.is_none() {
+                id = Some(bag.add_topic::<M>(&resolved, offer.offered())?);
+            }
+            Ok(())
         },
     ))
 }
 
 /// Drains every topic into the bag; the first failure, named by its topic.
-fn drain_all(drains: &mut [(Drain, TopicTally)], bag: &mut BagWriter) -> Option<String> {
+fn drain_all(
+    drains: &mut [(Drain, TopicTally)],
+    bag: &mut BagWriter,
+    closing: bool,
+) -> Option<String> {
     for (drain, tally) in drains.iter_mut() {
-        if let Err(e) = drain(bag, tally) {
+        if let Err(e) = drain(bag, tally, closing) {
             return Some(format!("{}: {}", tally.name, e.0));
         }
     }
@@ -194,7 +282,11 @@ fn run() -> Result<(), NodeError> {
     let path = node.param_string("path");
     let mut wanted = node.param_strings("topics");
     if wanted.is_empty() {
-        wanted = SUITE.iter().take(5).map(|(t, _)| t.to_string()).collect();
+        wanted = topics::SUITE
+            .iter()
+            .take(5)
+            .map(|t| t.name.to_string())
+            .collect();
     }
     let file = Path::new(&path);
     if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -239,37 +331,45 @@ fn run() -> Result<(), NodeError> {
         let (name, type_name) = match entry.split_once(':') {
             Some((n, t)) => (n.to_string(), t.to_string()),
             None => {
-                let resolved = node.resolve(entry);
-                let t = SUITE
-                    .iter()
-                    .find(|(t, _)| node.resolve(t) == resolved)
-                    .map(|(_, ty)| ty.to_string())
+                let t = suite_topic_of(&node, entry)
+                    .map(|t| t.type_name.to_string())
                     .ok_or_else(|| NodeError(format!("topic {entry}: not a topic of the suite; give its type as {entry}:pkg/msg/Type")))?;
                 (entry.clone(), t)
             }
         };
+        // What the suite's publisher offers on this time base, for a topic whose publisher the
+        // recorder never sees; rclcpp's default publisher QoS for any other topic.
+        let fallback = suite_topic_of(&node, &name)
+            .filter(|t| t.type_name == type_name)
+            .map_or(OfferedQos::default(), |t| {
+                offered_from_profile(&(t.offered)(node.use_sim_time()))
+            });
         let drain = match type_name.as_str() {
-            Imu::TYPE_NAME => recorder_for::<Imu>(&mut node, &mut waiter, &mut bag, &name)?,
+            Imu::TYPE_NAME => recorder_for::<Imu>(&mut node, &mut waiter, &name, fallback)?,
             JointState::TYPE_NAME => {
-                recorder_for::<JointState>(&mut node, &mut waiter, &mut bag, &name)?
+                recorder_for::<JointState>(&mut node, &mut waiter, &name, fallback)?
             }
             Float64MultiArray::TYPE_NAME => {
-                recorder_for::<Float64MultiArray>(&mut node, &mut waiter, &mut bag, &name)?
+                recorder_for::<Float64MultiArray>(&mut node, &mut waiter, &name, fallback)?
             }
             LosError::TYPE_NAME => {
-                recorder_for::<LosError>(&mut node, &mut waiter, &mut bag, &name)?
+                recorder_for::<LosError>(&mut node, &mut waiter, &name, fallback)?
             }
             LosStatistics::TYPE_NAME => {
-                recorder_for::<LosStatistics>(&mut node, &mut waiter, &mut bag, &name)?
+                recorder_for::<LosStatistics>(&mut node, &mut waiter, &name, fallback)?
             }
             PsdFrame::TYPE_NAME => {
-                recorder_for::<PsdFrame>(&mut node, &mut waiter, &mut bag, &name)?
+                recorder_for::<PsdFrame>(&mut node, &mut waiter, &name, fallback)?
             }
-            Clock::TYPE_NAME => recorder_for::<Clock>(&mut node, &mut waiter, &mut bag, &name)?,
+            Clock::TYPE_NAME => recorder_for::<Clock>(&mut node, &mut waiter, &name, fallback)?,
             other => {
                 return Err(NodeError(format!(
                     "topic {name}: type {other} cannot be recorded (known: {})",
-                    SUITE.iter().map(|(_, t)| *t).collect::<Vec<_>>().join(", ")
+                    topics::SUITE
+                        .iter()
+                        .map(|t| t.type_name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 )));
             }
         };
@@ -285,12 +385,12 @@ fn run() -> Result<(), NodeError> {
     let mut failed = None;
     while node.running() && failed.is_none() {
         waiter.wait(Duration::from_millis(50));
-        failed = drain_all(&mut drains, &mut bag);
+        failed = drain_all(&mut drains, &mut bag, false);
     }
     // Whatever arrived while stopping is still written, then the file is completed.
     if failed.is_none() {
         std::thread::sleep(Duration::from_millis(100));
-        failed = drain_all(&mut drains, &mut bag);
+        failed = drain_all(&mut drains, &mut bag, true);
     }
     let finished = bag.finish();
     let tallies: Vec<TopicTally> = drains.into_iter().map(|(_, t)| t).collect();

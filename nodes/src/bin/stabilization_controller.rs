@@ -315,8 +315,10 @@ fn run() -> Result<(), NodeError> {
         Float64MultiArray::TYPE_NAME,
         topics::reliable_reader(10),
     )?;
-    let effort = node
-        .publisher::<Float64MultiArray>(topics::EFFORT, topics::loop_stream(node.use_sim_time()))?;
+    let effort = node.publisher::<Float64MultiArray>(
+        topics::EFFORT,
+        topics::offered_qos(topics::EFFORT, node.use_sim_time()),
+    )?;
     let mut clock = NodeClock::new(&mut node)?;
     let mut waiter = Waiter::new()?;
     waiter.watch(&mut gyro)?;
