@@ -1,14 +1,16 @@
 //! Time as the node should see it: the wall clock, or with `use_sim_time` the latest
-//! `/clock` (`rosgraph_msgs/msg/Clock`). We subscribe `/clock` ourselves with the right type:
-//! ros2-client's spinner reads it as `builtin_interfaces/msg/Time`, which no ROS publisher sends.
+//! `/clock` (`rosgraph_msgs/msg/Clock`). The node's one `/clock` reader is ros2-client's
+//! spinner's (patched to read the right type), as an rclcpp node's is its TimeSource's; the
+//! spinner tells us of each new time and wakes our poll, so we need no reader of our own.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicI64, Ordering};
 
 use eots_msgs::builtin_interfaces::Time;
-use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::std_msgs::Header;
-use ros2_client::Subscription;
 
 use crate::runtime::{NodeError, RosNode};
-use crate::topics;
+use crate::wait::Waiter;
 
 /// Nanoseconds since the Unix epoch, from the system clock.
 pub fn wall_ns() -> i64 {
@@ -18,53 +20,49 @@ pub fn wall_ns() -> i64 {
         .unwrap_or(0)
 }
 
+/// No `/clock` yet.
+const NONE: i64 = i64::MIN;
+
 /// The node's clock.
 pub struct NodeClock {
-    sim: Option<Subscription<Clock>>,
-    latest_sim_ns: Option<i64>,
+    /// The latest `/clock`, ns ([`NONE`] before the first), set on the spinner's thread; `None`
+    /// on the wall clock.
+    sim: Option<Arc<AtomicI64>>,
+    seen_ns: i64,
 }
 
 impl NodeClock {
-    pub fn new(node: &mut RosNode) -> Result<Self, NodeError> {
+    /// On sim time, every `/clock` also wakes `waiter`.
+    pub fn new(node: &mut RosNode, waiter: &mut Waiter) -> Result<Self, NodeError> {
         let sim = if node.use_sim_time() {
-            Some(node.subscription::<Clock>(
-                topics::CLOCK,
-                Clock::TYPE_NAME,
-                topics::reliable_reader(10),
-            )?)
+            let latest = Arc::new(AtomicI64::new(NONE));
+            let waker = waiter.waker()?;
+            let set = Arc::clone(&latest);
+            node.node.on_sim_time(move |t| {
+                set.store(t.to_nanos(), Ordering::Release);
+                let _ = waker.wake();
+            });
+            Some(latest)
         } else {
             None
         };
-        Ok(Self {
-            sim,
-            latest_sim_ns: None,
-        })
+        Ok(Self { sim, seen_ns: NONE })
     }
 
-    /// The subscription to register with a [`crate::wait::Waiter`], if on sim time.
-    pub fn subscription(&mut self) -> Option<&mut Subscription<Clock>> {
-        self.sim.as_mut()
-    }
-
-    /// Read whatever `/clock` messages arrived; returns the sim time if it moved.
+    /// The sim time if it moved since the last call.
     pub fn poll(&mut self) -> Option<i64> {
-        let sub = self.sim.as_ref()?;
-        let mut moved = None;
-        while let Ok(Some((clock, _))) = sub.take() {
-            let t = clock.clock.to_nanos();
-            self.latest_sim_ns = Some(t);
-            moved = Some(t);
-        }
-        moved
+        let t = self.sim.as_ref()?.load(Ordering::Acquire);
+        (t != NONE && t != self.seen_ns).then(|| {
+            self.seen_ns = t;
+            t
+        })
     }
 
     /// Now, ns: the last `/clock` on sim time (`None` until one has arrived), else the wall clock.
     pub fn now_ns(&mut self) -> Option<i64> {
-        if self.sim.is_some() {
-            self.poll();
-            self.latest_sim_ns
-        } else {
-            Some(wall_ns())
+        match &self.sim {
+            Some(latest) => Some(latest.load(Ordering::Acquire)).filter(|t| *t != NONE),
+            None => Some(wall_ns()),
         }
     }
 

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, event::Source};
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker, event::Source};
 
 use crate::runtime::NodeError;
 
@@ -30,6 +30,13 @@ impl Waiter {
             .register(source, Token(self.next_token), Interest::READABLE)?;
         self.next_token += 1;
         Ok(())
+    }
+
+    /// A waker of this poll, for an event that is not a subscription (a new `/clock`).
+    pub fn waker(&mut self) -> Result<Waker, NodeError> {
+        let waker = Waker::new(self.poll.registry(), Token(self.next_token))?;
+        self.next_token += 1;
+        Ok(waker)
     }
 
     /// Block until something arrives or `timeout` passes. Interrupted sleeps (a signal) return

@@ -49,6 +49,11 @@ def test_clock_has_one_type_and_only_named_endpoints(tmp_path, ros_domain_id):
             assert all(i.node_name for i in seen["subs"] + seen["pubs"]), describe
             assert "los_analyzer" not in {i.node_name for i in seen["subs"]}, describe
             assert {i.node_name for i in seen["pubs"]} == {"gimbal_plant"}, seen["pubs"]
+            # One /clock reader per node, as an rclcpp node's TimeSource has.
+            per_node = {}
+            for i in seen["subs"]:
+                per_node[i.node_name] = per_node.get(i.node_name, 0) + 1
+            assert per_node == {"stabilization_controller": 1, "disturbance_source": 1}, per_node
             # Every topic the suite is on has one type.
             many = {t: ty for t, ty in node.get_topic_names_and_types() if len(ty) > 1}
             assert not many, f"topics with several types: {many}"

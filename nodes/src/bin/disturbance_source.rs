@@ -213,11 +213,8 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     let duration_s = node.param_f64("duration_s");
     let last = (duration_s > 0.0).then(|| (duration_s * rate_hz).round() as usize);
     let frame = node.param_string("frame_id");
-    let mut clock = NodeClock::new(node)?;
     let mut waiter = Waiter::new()?;
-    if let Some(s) = clock.subscription() {
-        waiter.watch(s)?;
-    }
+    let mut clock = NodeClock::new(node, &mut waiter)?;
     node.info(&format!(
         "synthesizing {} ({}, seed {seed}) at {rate_hz} Hz on {}{}",
         loaded.name,

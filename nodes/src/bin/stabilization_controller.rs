@@ -319,13 +319,10 @@ fn run() -> Result<(), NodeError> {
         topics::EFFORT,
         topics::offered_qos(topics::EFFORT, node.use_sim_time()),
     )?;
-    let mut clock = NodeClock::new(&mut node)?;
     let mut waiter = Waiter::new()?;
+    let mut clock = NodeClock::new(&mut node, &mut waiter)?;
     waiter.watch(&mut gyro)?;
     waiter.watch(&mut rate_cmd)?;
-    if let Some(s) = clock.subscription() {
-        waiter.watch(s)?;
-    }
     let period_ns = (1e9 / cfg0.loop_rate_hz).round() as i64;
     node.info(&format!(
         "{} at {} Hz on {}: pan {} kp {}, tilt {} kp {}",
