@@ -1,6 +1,6 @@
 """The stabilization controller in rclpy: the baseline the node benchmark compares ours with.
 
-Same loop as nodes/src/bin/stabilization_controller.rs (PI(LPF) LEAD by Tustin, saturation,
+Same loop as nodes/src/bin/stabilization_controller/main.rs (PI(LPF) LEAD by Tustin, saturation,
 conditional-integration anti-windup; gains of launch_configs/paper.yaml), same topics and QoS:
 one effort command per gyro sample. Runs until SIGINT.
 """

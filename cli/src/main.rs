@@ -9,7 +9,7 @@ mod demo_cmd;
 mod gimbal_cmd;
 mod identify_cmd;
 mod info_cmd;
-mod launch_cmd;
+mod launch;
 mod paper_cmd;
 mod plot;
 mod progress;
@@ -55,7 +55,7 @@ enum Command {
     /// Tune the controllers for the least LOS jitter within margin and torque limits.
     Tune(tune_cmd::TuneArgs),
     /// Run the ROS 2 node suite of a launch config, supervised, recorded, with the LOS summary.
-    Launch(launch_cmd::LaunchArgs),
+    Launch(launch::LaunchArgs),
     /// Bag tools: `recover` an MCAP left unfinished by a crash.
     Bag(bag_cmd::BagArgs),
 }
@@ -99,7 +99,7 @@ fn main() {
         Command::Simulate(a) => gimbal_cmd::run_simulate(&a),
         Command::Identify(a) => identify_cmd::run(&a),
         Command::Tune(a) => tune_cmd::run(&a),
-        Command::Launch(a) => launch_cmd::run(&a),
+        Command::Launch(a) => launch::run(&a),
         Command::Bag(a) => bag_cmd::run(&a),
     };
     if let Err(e) = result {

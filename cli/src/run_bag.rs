@@ -1,84 +1,62 @@
 //! `eots simulate --out run.mcap`: the simulated run as the node suite publishes it, one message
-//! per control period on the suite's topics (`nodes/src/topics.rs`), stamped from t = 0, so the
-//! same tools (Foxglove, PlotJuggler, rclpy readers, `eots info`) open both.
+//! per control period on the suite's topics, built by the same code as the lockstep plant's
+//! (`eots_nodes::contract`), stamped from t = 0 and with the QoS the suite's publishers offer,
+//! so the same tools (Foxglove, PlotJuggler, rclpy readers, `eots info`) open both and the
+//! `gimbal/*` messages of the two are equal.
 
 use std::path::Path;
 
 use anyhow::{Context, Result};
 use eots_core::stabilization::AxisRun;
-use eots_io::{BagWriter, BagWriterOptions, OfferedQos};
+use eots_io::{BagWriter, BagWriterOptions};
 use eots_msgs::builtin_interfaces::Time;
 use eots_msgs::eots_msgs::LosError;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::{Float64MultiArray, Header};
-use eots_nodes::topics;
+use eots_nodes::contract::axes::{GimbalState, payload_gyro};
+use eots_nodes::contract::topics::{self, SuiteTopic};
+
+fn suite(name: &str) -> &'static SuiteTopic {
+    topics::suite_topic(name).expect("the suite's own topic")
+}
 
 /// Write `runs` (pan then tilt) sampled at `loop_rate_hz`; returns the message count.
 pub fn write(path: &Path, runs: &[AxisRun], loop_rate_hz: f64) -> Result<u64> {
     let ctx = || format!("{}: cannot write the run", path.display());
     let mut bag = BagWriter::create(path, BagWriterOptions::default()).with_context(ctx)?;
-    let qos = OfferedQos::reliable(2000).transient_local();
-    let gyro = bag.add_topic::<Imu>(&format!("/{}", topics::GYRO), qos)?;
-    let joints = bag.add_topic::<JointState>(
-        &format!("/{}", topics::JOINT_STATES),
-        OfferedQos::reliable(100),
-    )?;
-    let effort = bag.add_topic::<Float64MultiArray>(&format!("/{}", topics::EFFORT), qos)?;
-    let los = bag.add_topic::<LosError>(&format!("/{}", topics::LOS_ERROR), qos)?;
-    let (pan, tilt) = (&runs[0].trace, &runs[1].trace);
-    let dt = 1.0 / loop_rate_hz;
-    let mut base_angle = [0.0f64; 2];
-    for k in 0..pan.los_rad.len() {
+    // Offered as in a lockstep run, which this run reproduces.
+    let add = |name: &str, type_name: &str| {
+        let t = suite(name);
+        debug_assert_eq!(t.type_name, type_name);
+        (t.absolute_name(), t.bag_qos(true))
+    };
+    let (name, qos) = add(topics::GYRO, Imu::TYPE_NAME);
+    let gyro = bag.add_topic::<Imu>(&name, qos)?;
+    let (name, qos) = add(topics::JOINT_STATES, JointState::TYPE_NAME);
+    let joints = bag.add_topic::<JointState>(&name, qos)?;
+    let (name, qos) = add(topics::EFFORT, Float64MultiArray::TYPE_NAME);
+    let effort = bag.add_topic::<Float64MultiArray>(&name, qos)?;
+    let (name, qos) = add(topics::LOS_ERROR, LosError::TYPE_NAME);
+    let los = bag.add_topic::<LosError>(&name, qos)?;
+    let traces = [&runs[0].trace, &runs[1].trace];
+    for k in 0..traces[0].los_rad.len() {
         let t_ns = (k as f64 * 1e9 / loop_rate_hz).round() as i64;
         let header = |frame: &str| Header {
             stamp: Time::from_nanos(t_ns).unwrap_or_default(),
             frame_id: frame.into(),
         };
-        if k > 0 {
-            // The base's own angle, trapezoid at the loop rate: joint angle = LOS − base angle.
-            for (angle, tr) in base_angle.iter_mut().zip([pan, tilt]) {
-                *angle += 0.5 * (tr.base_rate_rad_s[k - 1] + tr.base_rate_rad_s[k]) * dt;
-            }
-        }
-        let imu = Imu::angular_rate_only(
-            header("gimbal_payload"),
-            [0.0, tilt.gyro_rad_s[k], pan.gyro_rad_s[k]],
-        );
-        bag.write(gyro, t_ns, t_ns, &imu)?;
+        let now = GimbalState::of_traces(traces, k);
+        let gyro_rad_s = [traces[0].gyro_rad_s[k], traces[1].gyro_rad_s[k]];
         bag.write(
-            joints,
+            gyro,
             t_ns,
             t_ns,
-            &JointState {
-                header: header(""),
-                name: vec!["pan".into(), "tilt".into()],
-                position: vec![
-                    pan.los_rad[k] - base_angle[0],
-                    tilt.los_rad[k] - base_angle[1],
-                ],
-                velocity: vec![
-                    pan.rate_rad_s[k] - pan.base_rate_rad_s[k],
-                    tilt.rate_rad_s[k] - tilt.base_rate_rad_s[k],
-                ],
-                effort: vec![pan.torque_nm[k], tilt.torque_nm[k]],
-            },
+            &payload_gyro(header("gimbal_payload"), gyro_rad_s),
         )?;
-        bag.write(
-            effort,
-            t_ns,
-            t_ns,
-            &Float64MultiArray::from_data(vec![pan.torque_nm[k], tilt.torque_nm[k]]),
-        )?;
-        bag.write(
-            los,
-            t_ns,
-            t_ns,
-            &LosError {
-                header: header("gimbal_payload"),
-                pan_rad: pan.los_rad[k],
-                tilt_rad: tilt.los_rad[k],
-            },
-        )?;
+        bag.write(joints, t_ns, t_ns, &now.joint_state(header("")))?;
+        let command = vec![traces[0].command_nm[k], traces[1].command_nm[k]];
+        bag.write(effort, t_ns, t_ns, &Float64MultiArray::from_data(command))?;
+        bag.write(los, t_ns, t_ns, &now.los_error(header("gimbal_payload")))?;
     }
     Ok(bag.finish().with_context(ctx)?.message_count)
 }

@@ -182,7 +182,7 @@ pub fn standardize(
             duration_s,
             sample_rate_hz,
             seed,
-            axis.index() as u64,
+            eots_core::streams::disturbance(axis),
             SynthMethod::Sines,
         )?
         .samples;

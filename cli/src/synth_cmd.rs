@@ -95,7 +95,7 @@ pub fn synthesize_profile(
             duration_s,
             rate_hz,
             seed,
-            axis.index() as u64,
+            eots_core::streams::disturbance(axis),
             method,
         )?;
         axes[axis.index()] = s.samples;

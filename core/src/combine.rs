@@ -5,7 +5,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::profile::{AxisProfile, BandPower};
+use crate::axis_profile::{AxisProfile, BandPower};
 
 /// Per-band statistic over flights.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -135,6 +135,28 @@ fn friction_least_squares(
     ))
 }
 
+/// Eq. 4: the inertia from a sine test, |θ̇/T_m| = |1/(Js + c)|, solved for J at the test's
+/// frequency: J = √((T_m/|θ̇|)² − c²)/ω, kg·m². With `damping` 0 it is the paper's
+/// high-frequency form J = T_m/(|θ̇|·ω); [`identify`] refines it with the friction it finds
+/// (viscous plus the Coulomb term's fundamental, 4F_c/(π|θ̇|)).
+pub fn eq4_inertia_kg_m2(
+    torque_amplitude_nm: f64,
+    rate_amplitude_rad_s: f64,
+    frequency_hz: f64,
+    damping_nm_s_per_rad: f64,
+) -> f64 {
+    let reactive = ((torque_amplitude_nm / rate_amplitude_rad_s).powi(2)
+        - damping_nm_s_per_rad * damping_nm_s_per_rad)
+        .max(0.0)
+        .sqrt();
+    reactive / (TAU * frequency_hz)
+}
+
+/// Eq. 5: static friction = torque constant × friction-overcoming current, N·m.
+pub fn eq5_static_friction_nm(torque_constant_nm_per_a: f64, breakaway_current_a: f64) -> f64 {
+    torque_constant_nm_per_a * breakaway_current_a
+}
+
 /// Identify inertia, static, viscous and Coulomb friction from `exp`.
 pub fn identify(exp: &Experiment) -> Result<Identified, IdentifyError> {
     let kt = exp.torque_constant_nm_per_a;
@@ -177,10 +199,7 @@ pub fn identify(exp: &Experiment) -> Result<Identified, IdentifyError> {
             .iter()
             .map(|&(f, torque, rate)| {
                 let damping = viscous + 4.0 * coulomb / (std::f64::consts::PI * rate);
-                let reactive = ((torque / rate).powi(2) - damping * damping)
-                    .max(0.0)
-                    .sqrt();
-                reactive / (TAU * f)
+                eq4_inertia_kg_m2(torque, rate, f, damping)
             })
             .collect();
         inertia = inertias.iter().sum::<f64>() / inertias.len() as f64;
@@ -213,7 +232,10 @@ pub fn identify(exp: &Experiment) -> Result<Identified, IdentifyError> {
                 while j > 0 && r.rate_rad_s[j - 1].abs() > floor {
                     j -= 1;
                 }
-                breakaways.push(kt * r.current_a[j.saturating_sub(1)].abs());
+                breakaways.push(eq5_static_friction_nm(
+                    kt,
+                    r.current_a[j.saturating_sub(1)].abs(),
+                ));
                 // Skip to the next ramp: wait for the current to drop back to zero.
                 while i < r.current_a.len() && r.current_a[i].abs() > 1e-12 {
                     i += 1;
@@ -326,6 +348,17 @@ pub fn run_experiments(plant: &AxisPlant, plan: &ExperimentPlan) -> Experiment {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn eq4_and_eq5_by_hand() {
+        // J = T/(|θ̇|·ω): 0.01 N·m moving the axis at 0.5 rad/s peak at 10 Hz.
+        let j = eq4_inertia_kg_m2(0.01, 0.5, 10.0, 0.0);
+        assert!((j - 0.01 / (0.5 * TAU * 10.0)).abs() < 1e-15);
+        // Damping takes its share of |T/θ̇| out of the reactive part.
+        let with_c = eq4_inertia_kg_m2(0.01, 0.5, 10.0, 0.012);
+        assert!((with_c - 0.016 / (TAU * 10.0)).abs() < 1e-12, "{with_c}");
+        assert_eq!(eq5_static_friction_nm(0.048, 0.03), 0.048 * 0.03);
+    }
     use crate::plant::Friction;
 
     #[test]

@@ -8,6 +8,7 @@
 
 use crate::bands::{BandRule, EdgeRounding};
 use crate::combine::Combine;
+use crate::gimbal_config::GimbalAxis;
 use crate::profile::{
     AxisProfile, BandPower, DisturbanceProfile, PROFILE_FORMAT, ProfileAxes, Units,
 };
@@ -38,6 +39,45 @@ pub const TABLE2_RAW_RMS_RAD_S: [(BodyAxis, f64); 3] = [
     (BodyAxis::Pitch, 0.126),
     (BodyAxis::Yaw, 0.0559),
 ];
+
+/// Table 4, the EOTS dynamic characteristics of one axis, in SI (the paper prints inertia as
+/// "kg.mm²": only kg·m² is plausible for a 2 kg EOTS).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Table4Axis {
+    pub inertia_kg_m2: f64,
+    /// Breakaway torque (Eq. 5), N·m.
+    pub static_friction_nm: f64,
+    pub viscous_nm_s_per_rad: f64,
+}
+
+/// Table 4: pan and tilt.
+pub const TABLE4: [(GimbalAxis, Table4Axis); 2] = [
+    (
+        GimbalAxis::Pan,
+        Table4Axis {
+            inertia_kg_m2: 0.001670,
+            static_friction_nm: 0.00144,
+            viscous_nm_s_per_rad: 0.0017,
+        },
+    ),
+    (
+        GimbalAxis::Tilt,
+        Table4Axis {
+            inertia_kg_m2: 0.000622,
+            static_friction_nm: 0.00144,
+            viscous_nm_s_per_rad: 0.0017,
+        },
+    ),
+];
+
+/// Table 4's row of `axis`.
+pub fn table4(axis: GimbalAxis) -> Table4Axis {
+    TABLE4[axis as usize].1
+}
+
+/// Table 5: LOS RMS of PI(LPF) LEAD under the standardized disturbance, µrad.
+pub const TABLE5_LOS_RMS_URAD: [(GimbalAxis, f64); 2] =
+    [(GimbalAxis::Pan, 46.0), (GimbalAxis::Tilt, 107.0)];
 
 /// The options the paper's analysis corresponds to: 100 Hz down to 0.1 Hz by 3/4, Table 1's
 /// two-decimal edges.
@@ -135,6 +175,25 @@ pub fn paper_profile() -> DisturbanceProfile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_shipped_paper_config_is_table4() {
+        let cfg = crate::gimbal_config::GimbalConfig::from_yaml(include_str!(
+            "../../launch_configs/paper.yaml"
+        ))
+        .unwrap();
+        for (axis, row) in TABLE4 {
+            let plant = cfg.axis(axis).plant;
+            assert_eq!(plant.inertia_kg_m2, row.inertia_kg_m2, "{axis:?}");
+            assert_eq!(plant.friction.static_nm, row.static_friction_nm, "{axis:?}");
+            assert_eq!(
+                plant.friction.viscous_nm_s_per_rad,
+                row.viscous_nm_s_per_rad
+            );
+            assert_eq!(table4(axis), row);
+        }
+        assert_eq!(TABLE5_LOS_RMS_URAD[1], (GimbalAxis::Tilt, 107.0));
+    }
 
     #[test]
     fn completed_table1_carries_the_pitch_level() {

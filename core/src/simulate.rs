@@ -12,9 +12,10 @@ use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::RateController;
+use crate::los_statistics::{LosStatistics, SettleTooLong};
 use crate::plant::{AxisPlant, AxisState, FixedStep};
 use crate::rate_loop::DiscreteRateController;
-use crate::stats::rms;
+use crate::stats::{peak_abs, rms};
 use crate::synth::unit_interval;
 
 /// The payload gyro that closes the rate loop.
@@ -60,10 +61,8 @@ pub enum SimError {
         "simulation: the base-rate signal has {0} samples; at least one control period plus one sample is needed"
     )]
     TooShort(usize),
-    #[error(
-        "simulation: settle_s ({settle_s}) leaves nothing of the {duration_s} s run to measure"
-    )]
-    SettleTooLong { settle_s: f64, duration_s: f64 },
+    #[error(transparent)]
+    SettleTooLong(#[from] SettleTooLong),
 }
 
 /// The recorded run, one entry per control period.
@@ -78,10 +77,16 @@ pub struct AxisTrace {
     pub gyro_rad_s: Vec<f64>,
     /// Motor torque applied over the period, N·m.
     pub torque_nm: Vec<f64>,
+    /// The controller's command computed from this period's gyro sample, N·m: what it
+    /// publishes on `gimbal/effort_command`, applied `delay_samples` periods later.
+    pub command_nm: Vec<f64>,
     /// Bearing friction on the gimbal at the end of the period (the disturbance torque), N·m.
     pub friction_nm: Vec<f64>,
     /// Base (drone) rate at the sample, rad/s.
     pub base_rate_rad_s: Vec<f64>,
+    /// Base (drone) angle at the sample, from 0 at t = 0, rad: the joint angle is `los_rad`
+    /// minus this ([`AxisSim::base_angle_rad`]).
+    pub base_angle_rad: Vec<f64>,
     /// Whether the bearing was stuck at the end of the period.
     pub stuck: Vec<bool>,
 }
@@ -110,7 +115,9 @@ pub struct AxisSummary {
 
 fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     // Box-Muller with the portable libm, so the noise is the same on every machine; 1 - u keeps
-    // the logarithm's argument in (0, 1].
+    // the logarithm's argument in (0, 1]. Not rand_distr's `StandardNormal`: its ziggurat takes
+    // the platform's `exp`/`ln` in the tails, so a seed's gyro noise (and every LOS figure the
+    // README quotes) could differ between machines; and these bits are what recorded seeds mean.
     let u1 = 1.0 - unit_interval(rng);
     let u2 = unit_interval(rng);
     libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(std::f64::consts::TAU * u2)
@@ -134,6 +141,10 @@ pub struct AxisSim {
     pending: std::collections::VecDeque<f64>,
     last_torque_nm: f64,
     last_friction_nm: f64,
+    plant_rate_hz: f64,
+    /// The base's rate at the last plant step, rad/s, and its angle since t = 0, rad.
+    base_rate_rad_s: f64,
+    base_angle_rad: f64,
 }
 
 impl AxisSim {
@@ -175,6 +186,9 @@ impl AxisSim {
             pending: std::collections::VecDeque::from(vec![0.0; axis.delay_samples as usize]),
             last_torque_nm: 0.0,
             last_friction_nm: 0.0,
+            plant_rate_hz: timing.plant_rate_hz,
+            base_rate_rad_s: initial_base_rad_s,
+            base_angle_rad: 0.0,
         })
     }
 
@@ -186,6 +200,18 @@ impl AxisSim {
     /// The axis now: LOS angle, inertial rate, stick state.
     pub fn state(&self) -> AxisState {
         self.state
+    }
+
+    /// The base (drone) rate now, rad/s: the last plant-rate sample [`advance`](Self::advance)
+    /// was given, or the initial rate.
+    pub fn base_rate_rad_s(&self) -> f64 {
+        self.base_rate_rad_s
+    }
+
+    /// The base's angle since t = 0, rad: the trapezoid of the base rate at the plant rate. The
+    /// one integration of it, for every joint angle published or written (`joint = LOS − base`).
+    pub fn base_angle_rad(&self) -> f64 {
+        self.base_angle_rad
     }
 
     /// Torque applied over the last period and the friction at its end, N·m.
@@ -224,6 +250,14 @@ impl AxisSim {
         }
         self.last_torque_nm = torque;
         self.last_friction_nm = friction;
+        self.base_angle_rad += base_rad_s
+            .windows(2)
+            .map(|w| 0.5 * (w[0] + w[1]))
+            .sum::<f64>()
+            / self.plant_rate_hz;
+        if let Some(&last) = base_rad_s.last() {
+            self.base_rate_rad_s = last;
+        }
         torque
     }
 }
@@ -255,55 +289,14 @@ pub fn simulate_axis(
         trace.rate_rad_s.push(state.rate_rad_s);
         trace.gyro_rad_s.push(measured);
         trace.base_rate_rad_s.push(base_rate_rad_s[k * sub]);
+        trace.base_angle_rad.push(sim.base_angle_rad());
+        trace.command_nm.push(command);
         let torque = sim.advance(command, &base_rate_rad_s[k * sub..=(k + 1) * sub]);
         trace.torque_nm.push(torque);
         trace.friction_nm.push(sim.last_torque_and_friction_nm().1);
         trace.stuck.push(sim.state().stuck);
     }
     Ok(trace)
-}
-
-/// Whether the loop of `axis` is stable, judged as a gimbal engineer would on the bench: kick
-/// the linear loop (friction, noise, bias and saturation removed) with a unit rate-error impulse
-/// and check that the response dies out: its peak over the last half second of 3 s must be
-/// below a tenth of its peak over the first half second. Frequency-domain margins cannot say
-/// this alone for these loops: with two integrators a too-high gain leaves the phase crossing
-/// above |L| = 1, where the gain margin reads as a safe reduction margin.
-pub fn loop_is_stable(axis: &AxisLoop, timing: &SimTiming) -> bool {
-    let mut lin = *axis;
-    lin.plant.friction.static_nm = 0.0;
-    lin.plant.friction.coulomb_nm = 0.0;
-    lin.torque_limit_nm = f64::INFINITY;
-    lin.gyro.noise_density_rad_s_sqrt_hz = 0.0;
-    lin.gyro.bias_rad_s = 0.0;
-    let Ok(mut sim) = AxisSim::new(&lin, timing, 0.0, 0, 0) else {
-        return false;
-    };
-    let mut controller =
-        DiscreteRateController::new(lin.controller, timing.loop_rate_hz, f64::INFINITY);
-    let base = vec![0.0; sim.sub_steps() + 1];
-    let periods = (3.0 * timing.loop_rate_hz).round() as usize;
-    let half = periods / 6;
-    let (mut early, mut late) = (0.0f64, 0.0f64);
-    for k in 0..periods {
-        let kick = if k == 0 { 1.0 } else { 0.0 };
-        let command = controller.update(kick - sim.sample_gyro());
-        sim.advance(command, &base);
-        let r = sim.state().rate_rad_s.abs();
-        if !r.is_finite() {
-            return false;
-        }
-        if k < half {
-            early = early.max(r);
-        } else if k >= periods - half {
-            late = late.max(r);
-        }
-    }
-    early > 0.0 && late < 0.1 * early
-}
-
-fn peak(x: &[f64]) -> f64 {
-    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
 }
 
 impl AxisTrace {
@@ -315,8 +308,10 @@ impl AxisTrace {
             rate_rad_s: series(),
             gyro_rad_s: series(),
             torque_nm: series(),
+            command_nm: series(),
             friction_nm: series(),
             base_rate_rad_s: series(),
+            base_angle_rad: series(),
             stuck: Vec::with_capacity(periods),
         }
     }
@@ -341,93 +336,22 @@ impl AxisTrace {
             los_rms_wideband_urad: los.rms_wideband_rad * 1e6,
             los_mean_urad: los.mean_rad * 1e6,
             torque_rms_nm: rms(&self.torque_nm[first..]),
-            torque_peak_nm: peak(&self.torque_nm[first..]),
+            torque_peak_nm: peak_abs(&self.torque_nm[first..]),
             disturbance_rms_rad_s: rms(&self.base_rate_rad_s[first..]),
             stuck_fraction: stuck as f64 / (self.stuck.len() - first) as f64,
         })
     }
 }
 
-/// LOS figures of a series sampled at the loop rate, after the settling time: what
-/// [`AxisTrace::summary`] reports, and what the `los_analyzer` node computes from the LOS topic
-/// (the same function, hence the same bits).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct LosStatistics {
-    /// Index of the first sample measured (the end of the settling time).
-    pub first_sample: usize,
-    /// Jitter RMS: about the mean, above the high-pass corner when one is set, rad.
-    pub rms_rad: f64,
-    pub peak_rad: f64,
-    /// RMS about the mean, all frequencies, rad.
-    pub rms_wideband_rad: f64,
-    pub mean_rad: f64,
-}
-
-impl LosStatistics {
-    /// With `jitter_highpass_hz` > 0 the LOS jitter is measured above that frequency
-    /// (second-order Butterworth high-pass run over the whole series, so its transient dies in
-    /// the settling time), as LOS jitter specifications are: below it a tracker, not the
-    /// stabilization loop, holds the line of sight, and the gyro's angle random walk would
-    /// otherwise grow with the run's length.
-    pub fn of(
-        los_rad: &[f64],
-        rate_hz: f64,
-        settle_s: f64,
-        jitter_highpass_hz: f64,
-    ) -> Result<Self, SimError> {
-        let first = (settle_s * rate_hz).ceil() as usize;
-        if first >= los_rad.len() {
-            return Err(SimError::SettleTooLong {
-                settle_s,
-                duration_s: los_rad.len() as f64 / rate_hz,
-            });
-        }
-        let los = &los_rad[first..];
-        let mean = los.iter().sum::<f64>() / los.len() as f64;
-        let wideband: Vec<f64> = los.iter().map(|v| v - mean).collect();
-        let jitter = if jitter_highpass_hz > 0.0 {
-            highpass(los_rad, rate_hz, jitter_highpass_hz)[first..].to_vec()
-        } else {
-            wideband.clone()
-        };
-        Ok(Self {
-            first_sample: first,
-            rms_rad: rms(&jitter),
-            peak_rad: peak(&jitter),
-            rms_wideband_rad: rms(&wideband),
-            mean_rad: mean,
-        })
-    }
-}
-
-/// Second-order Butterworth high-pass (bilinear transform with pre-warping), zero initial state.
-pub fn highpass(x: &[f64], rate_hz: f64, corner_hz: f64) -> Vec<f64> {
-    let k = (std::f64::consts::PI * corner_hz / rate_hz).tan();
-    let q = std::f64::consts::FRAC_1_SQRT_2;
-    let norm = 1.0 / (1.0 + k / q + k * k);
-    let (b0, b1, b2) = (norm, -2.0 * norm, norm);
-    let (a1, a2) = (2.0 * (k * k - 1.0) * norm, (1.0 - k / q + k * k) * norm);
-    // Start as if the input had always been at its first value: no step at t = 0.
-    let first = x.first().copied().unwrap_or(0.0);
-    let (mut x1, mut x2, mut y1, mut y2) = (first, first, 0.0, 0.0);
-    x.iter()
-        .map(|&v| {
-            let y = b0 * v + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
-            (x2, x1, y2, y1) = (x1, v, y1, y);
-            y
-        })
-        .collect()
-}
-
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::controller::{ControllerShape, LinearAxis, kp_for_crossover};
     use crate::plant::Friction;
     use realfft::num_complex::Complex64;
     use std::f64::consts::TAU;
 
-    fn pan_loop(friction: bool) -> AxisLoop {
+    pub(crate) fn pan_loop(friction: bool) -> AxisLoop {
         let axis = LinearAxis {
             inertia_kg_m2: 0.00167,
             viscous_nm_s_per_rad: 0.0017,
@@ -455,28 +379,11 @@ mod tests {
         }
     }
 
-    const TIMING: SimTiming = SimTiming {
+    pub(crate) const TIMING: SimTiming = SimTiming {
         loop_rate_hz: 1000.0,
         plant_rate_hz: 10_000.0,
         settle_s: 2.0,
     };
-
-    #[test]
-    fn stability_is_judged_from_the_loop_response() {
-        let good = pan_loop(true);
-        assert!(loop_is_stable(&good, &TIMING));
-        // Raising the gain until the delay-limited loop goes unstable; the gain margin alone
-        // would call the highest of these safe (phase crossing with |L| > 1).
-        let mut verdicts = Vec::new();
-        for factor in [0.5, 1.5, 1000.0] {
-            let mut l = good;
-            l.controller.kp_nm_s_per_rad *= factor;
-            verdicts.push(loop_is_stable(&l, &TIMING));
-        }
-        // 1.5x: crossover near 300 Hz with the phase margin gone (-72°); 1000x: |L| > 1 over
-        // the whole sweep, gain margin "infinite".
-        assert_eq!(verdicts, [true, false, false]);
-    }
 
     #[test]
     fn friction_free_run_matches_the_linear_disturbance_response() {
@@ -554,25 +461,6 @@ mod tests {
             "{s_closed:?} vs {s_open:?}"
         );
         assert!(s_closed.torque_peak_nm <= 1.0);
-    }
-
-    #[test]
-    fn jitter_highpass_passes_the_band_and_removes_drift() {
-        let fs = 1000.0;
-        let tone = |f: f64| -> Vec<f64> {
-            (0..20_000)
-                .map(|i| (TAU * f * i as f64 / fs).sin())
-                .collect()
-        };
-        let steady = |y: &[f64]| crate::stats::rms(&y[10_000..]) * 2f64.sqrt();
-        // Butterworth: |H| = 1/sqrt(1 + (fc/f)^4): 0.99995 at 10 fc, 0.0001 at fc/100, 1/√2 at fc.
-        assert!((steady(&highpass(&tone(10.0), fs, 1.0)) - 0.99995).abs() < 1e-3);
-        assert!((steady(&highpass(&tone(1.0), fs, 1.0)) - 0.5f64.sqrt()).abs() < 2e-3);
-        let ramp: Vec<f64> = (0..20_000).map(|i| 1e-3 * i as f64).collect();
-        assert!(
-            highpass(&ramp, fs, 1.0)[19_999].abs() < 1e-4,
-            "a ramp (drift) is removed"
-        );
     }
 
     #[test]

@@ -38,7 +38,7 @@ pub fn base_rate(
         duration,
         config.plant_rate_hz,
         config.disturbance.seed,
-        a.base_axis.index() as u64,
+        crate::streams::disturbance(a.base_axis),
         config.disturbance.method,
     )?
     .samples)
@@ -66,13 +66,12 @@ pub fn run_with_base_rates(
         .iter()
         .zip(bases)
         .map(|(&axis, base)| {
-            // Gyro noise streams 16, 17: apart from the disturbance's per-body-axis streams.
             let trace = simulate_axis(
                 &config.axis_loop(axis),
                 base,
                 &config.timing(),
                 config.simulation.seed,
-                16 + axis as u64,
+                crate::streams::gyro_noise(axis),
             )?;
             let summary = trace.summary(
                 config.simulation.settle_s,

@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::axis_profile::{AxisProfile, BandPower};
 use crate::bands::{BandError, BandRule};
-use crate::profile::{AxisProfile, BandPower};
 use crate::psd::{Detrend, Psd, PsdError, Welch, WelchConfig, Window};
 use crate::sampling::UniformRecord;
 use crate::series::BodyAxis;

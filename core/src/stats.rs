@@ -19,6 +19,11 @@ pub fn rms(x: &[f64]) -> f64 {
     mean_square(x).sqrt()
 }
 
+/// Largest |x|; 0 for an empty slice.
+pub fn peak_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
 pub fn mean_square(x: &[f64]) -> f64 {
     if x.is_empty() {
         return 0.0;

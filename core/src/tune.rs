@@ -106,7 +106,7 @@ pub fn tune_axis(
             &base,
             &cfg.timing(),
             cfg.simulation.seed,
-            16 + axis as u64,
+            crate::streams::gyro_noise(axis),
         )?;
         let s = trace.summary(cfg.simulation.settle_s, cfg.simulation.jitter_highpass_hz)?;
         Ok(Some(Evaluated {

@@ -7,41 +7,12 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::bag_writer::FileSummary;
-use crate::csv_writer::partial_path;
+use crate::bag_writer::{EarlierFile, EarlierTopic, FileSummary, Resumption};
 use crate::guard::guarded;
+use crate::partial::partial_path;
 use crate::qos::OfferedQos;
 use crate::recover::recover_mcap;
 use crate::{ReadErrorKind, WriteError};
-
-/// A complete file of the bag written before this writer, as its summary section describes it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct EarlierFile {
-    pub file: FileSummary,
-    /// Its topics, with their messages in this file.
-    pub topics: Vec<EarlierTopic>,
-}
-
-/// One topic of an [`EarlierFile`].
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct EarlierTopic {
-    pub name: String,
-    pub type_name: String,
-    pub type_hash: String,
-    pub qos: OfferedQos,
-    pub message_count: u64,
-}
-
-/// What [`earlier_files`] found of the bag at a path, and did to it.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Resumption {
-    /// Complete files, in the bag's order (unsplit name first, then `_0`, `_1`, ...).
-    pub files: Vec<EarlierFile>,
-    /// Index of the first file the new writer writes (`stem_<index>.mcap`).
-    pub next_index: usize,
-    /// Unfinished files saved by recovery: (the `.partial`, messages kept, messages lost).
-    pub recovered: Vec<(PathBuf, u64, u64)>,
-}
 
 /// The storage files of the bag `path` names (`dir/stem.mcap`): `stem.mcap` and `stem_N.mcap`,
 /// each finished or `.partial`, with the index it sorts by (`None` for the unsplit name).

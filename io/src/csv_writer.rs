@@ -4,11 +4,12 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use eots_core::series::RateSeries;
 
 use crate::WriteError;
+use crate::partial::partial_path;
 
 const HEADER: &str =
     "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1]\n";
@@ -52,31 +53,4 @@ pub fn write_rate_csv(path: &Path, series: &RateSeries) -> Result<(), WriteError
         let _ = std::fs::remove_file(&partial);
     }
     result.map_err(io)
-}
-
-/// Writes `bytes` to `path` as [`write_rate_csv`] does: beside it first, synced, then renamed,
-/// so `path` never holds a part of them; on error nothing is left (the error keeps the OS
-/// reason, e.g. "No space left on device").
-pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
-    let partial = partial_path(path);
-    let result = (|| {
-        let mut file = File::create(&partial)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&partial, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&partial);
-    }
-    result.map_err(|source| WriteError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-/// `dir/name.partial` beside `path`: same file system, so the final rename is atomic.
-pub(crate) fn partial_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".partial");
-    path.with_file_name(name)
 }

@@ -9,27 +9,11 @@ use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::{CdrError, decode_cdr};
 
 use crate::progress::Progress;
+use crate::storage::{CDR, TopicDesc, check_format, log_time_ns};
 use crate::{
     ReadError, ReadErrorKind, ReadOptions, ReadSeries, StampSource, StorageFile, StorageKind,
     mcap_storage, sqlite_storage,
 };
-
-/// The serialization format ROS 2 RMWs write; the only one we decode.
-pub(crate) const CDR: &str = "cdr";
-
-/// A topic as a storage file declares it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub(crate) struct TopicDesc {
-    pub name: String,
-    pub type_name: String,
-    pub serialization_format: String,
-}
-
-impl TopicDesc {
-    pub fn is_imu(&self) -> bool {
-        self.type_name == Imu::TYPE_NAME
-    }
-}
 
 /// Picks the topic to read: the one asked for, which must be an Imu topic in CDR, or else the
 /// only Imu topic there is.
@@ -95,17 +79,6 @@ fn type_label(topic: &TopicDesc) -> String {
         type_name.to_string()
     } else {
         format!("{type_name}, {}", topic.serialization_format)
-    }
-}
-
-pub(crate) fn check_format(topic: &TopicDesc) -> Result<(), ReadErrorKind> {
-    if topic.serialization_format == CDR {
-        Ok(())
-    } else {
-        Err(ReadErrorKind::UnsupportedSerialization {
-            topic: topic.name.clone(),
-            format: topic.serialization_format.clone(),
-        })
     }
 }
 
@@ -208,15 +181,6 @@ impl ImuSamples {
             messages: self.messages.unwrap_or_default(),
         })
     }
-}
-
-/// Converts an MCAP log time, which is unsigned, to our signed nanoseconds.
-pub(crate) fn log_time_ns(topic: &str, index: usize, log_time: u64) -> Result<i64, ReadErrorKind> {
-    i64::try_from(log_time).map_err(|_| ReadErrorKind::LogTimeOutOfRange {
-        topic: topic.to_string(),
-        index: index as u64,
-        log_time_ns: log_time,
-    })
 }
 
 /// Reads the chosen Imu topic from the storage files of a bag (or a single file), in order.

@@ -44,13 +44,16 @@ mod euroc_csv;
 mod gimbal_config_file;
 mod guard;
 mod imu_topic;
+mod mcap_file;
 mod mcap_storage;
 mod mcap_writer;
+mod partial;
 mod progress;
 mod qos;
 mod recover;
 mod rosbag2_metadata;
 mod sqlite_storage;
+mod storage;
 mod ulog;
 
 use std::fmt;
@@ -58,12 +61,13 @@ use std::path::{Path, PathBuf};
 
 use eots_core::series::RateSeries;
 
-pub use bag_resume::{EarlierFile, EarlierTopic, Resumption, earlier_files};
+pub use bag_resume::earlier_files;
 pub use bag_writer::{
     BagSummary, BagWriter, BagWriterOptions, ChunkCompression, FileSummary, SplitPolicy, TopicId,
     TopicSummary,
 };
-pub use csv_writer::{write_file_atomically, write_rate_csv};
+pub use bag_writer::{EarlierFile, EarlierTopic, Resumption};
+pub use csv_writer::write_rate_csv;
 pub use detect::detect_format;
 pub use error::{ReadError, ReadErrorKind, WriteError};
 pub use gimbal_config_file::{
@@ -71,6 +75,7 @@ pub use gimbal_config_file::{
 };
 pub use guard::silence_parser_panics;
 pub use mcap_writer::ImuMcapWriter;
+pub use partial::write_file_atomically;
 pub use qos::{Durability, History, OFFERED_QOS_PROFILES, OfferedQos, Reliability};
 pub use recover::{
     DropReason, Dropped, MAX_RECORD_BYTES, RecoverError, RecoverOptions, RecoveryReport,

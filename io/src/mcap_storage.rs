@@ -15,8 +15,8 @@ use mcap::{Channel, McapError};
 
 use crate::detect::io_error;
 use crate::guard::guarded;
-use crate::imu_topic::{CDR, TopicDesc, check_format, log_time_ns};
 use crate::progress::{CountingReader, Progress};
+use crate::storage::{CDR, StorageInfo, TopicDesc, check_format, log_time_ns};
 use crate::{ReadError, ReadErrorKind, TopicInfo};
 
 /// Largest record we agree to buffer. The mcap reader zero-fills a buffer of whatever length a
@@ -115,14 +115,6 @@ pub(crate) fn stream(
     }
     progress.update(bytes_read.get());
     Ok(())
-}
-
-/// What one storage file holds, for [`crate::bag_info`].
-pub(crate) struct StorageInfo {
-    pub topics: Vec<TopicInfo>,
-    pub message_count: u64,
-    pub start_ns: Option<i64>,
-    pub end_ns: Option<i64>,
 }
 
 /// Counts every message per topic. Refuses a file with a channel that is not CDR: nothing in

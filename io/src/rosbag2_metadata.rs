@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::csv_writer::partial_path;
 use crate::detect::{MCAP_MAGIC, SQLITE_MAGIC, io_error};
+use crate::partial::partial_path;
 use crate::qos::{OfferedQos, QosProfile};
 use crate::{ReadError, ReadErrorKind, StorageFile, StorageKind, WriteError};
 

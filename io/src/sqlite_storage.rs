@@ -9,9 +9,8 @@ use std::path::Path;
 use rusqlite::{Connection, OpenFlags, params};
 
 use crate::guard::guarded;
-use crate::imu_topic::{TopicDesc, check_format};
-use crate::mcap_storage::StorageInfo;
 use crate::progress::Progress;
+use crate::storage::{StorageInfo, TopicDesc, check_format};
 use crate::{ReadError, ReadErrorKind, TopicInfo};
 
 fn sqlite_error(path: &Path, err: rusqlite::Error) -> ReadError {

@@ -25,7 +25,7 @@ def eots_bin():
 @pytest.fixture(scope="session")
 def welch_bin():
     p = pathlib.Path(
-        os.environ.get("EOTS_WELCH_BIN", ROOT / "target" / "release" / "examples" / "welch_file")
+        os.environ.get("EOTS_WELCH_BIN", ROOT / "target" / "debug" / "examples" / "welch_file")
     )
     if not p.is_file():
         pytest.fail(f"welch_file example not found at {p}: run tests/run (it builds it)")

@@ -263,7 +263,7 @@ def loop_faults(report, t0=None):
     if plant.is_file():
         for o in json.loads(plant.read_text())["outages"]:
             silent_ms = o["silent_ms"] + 1e3 * (o["lasted_s"] or 0.0)
-            if o["stream"] == "effort command" and (silent_ms < HICCUP_MS or explained(
+            if o["stream"] == "effort_command" and (silent_ms < HICCUP_MS or explained(
                     o["at_unix_s"] - o["silent_ms"] * 1e-3 - t0, silent_ms, stalls)):
                 excused.add(f"watchdog: no effort command for {o['silent_ms']:.1f} ms")
     kept = [i for i in faults
@@ -455,7 +455,7 @@ def test_b_restarted_controller_does_not_slew_the_gimbal(tmp_path, ros_domain_id
     efforts = decoded(files, "/gimbal/effort_command")
     # When the restarted controller's commands came back, as the plant's watchdog saw it.
     plant = json.loads((pathlib.Path(report["run_dir"]) / "gimbal_plant.stats.0.json").read_text())
-    outage = [o for o in plant["outages"] if o["stream"] == "effort command"
+    outage = [o for o in plant["outages"] if o["stream"] == "effort_command"
               and o["at_unix_s"] - run.t0 > killed - 0.1]
     assert outage and outage[0]["lasted_s"] is not None, plant["outages"]
     silent = outage[0]["silent_ms"] * 1e-3 + outage[0]["lasted_s"]

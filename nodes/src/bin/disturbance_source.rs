@@ -18,12 +18,13 @@ use eots_core::synth::{SineStream, SynthMethod, synthesize};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::Imu;
+use eots_nodes::config;
+use eots_nodes::contract::topics;
 use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::sim_time::{NodeClock, header, wall_ns};
 use eots_nodes::wait::Waiter;
-use eots_nodes::{config, topics};
 use ros2_client::{ParameterValue, Publisher};
 
 const NAME: &str = "disturbance_source";
@@ -184,11 +185,13 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         _ => cfg.disturbance.seed,
     };
     let axes = &loaded.profile.axes;
-    let bands = |i: usize| &axes.get(eots_core::series::BodyAxis::ALL[i]).bands;
+    let body = |i: usize| eots_core::series::BodyAxis::ALL[i];
+    let bands = |i: usize| &axes.get(body(i)).bands;
+    let stream = |i: usize| eots_core::streams::disturbance(body(i));
     let mut generator = match cfg.disturbance.method {
         SynthMethod::Sines => {
             let s = |i: usize| {
-                SineStream::new(bands(i), rate_hz, seed, i as u64)
+                SineStream::new(bands(i), rate_hz, seed, stream(i))
                     .map_err(|e| NodeError(e.to_string()))
             };
             Generator::Sines([s(0)?, s(1)?, s(2)?], Default::default())
@@ -201,7 +204,7 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
                     period_s,
                     rate_hz,
                     seed,
-                    i as u64,
+                    stream(i),
                     SynthMethod::RandomPhase,
                 )
                 .map(|x| x.samples)
@@ -257,15 +260,19 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         }
     }
     node.info(&format!("published {n} samples"));
-    linger(node);
+    linger(node, out);
     Ok(())
 }
 
 /// Give reliable readers time to take the last samples before the writer goes away.
-fn linger(node: &RosNode) {
+/// After the last sample: stay until every reliable reader has acknowledged all of it (a
+/// recorder must get the end of a replay), at most 2 s, or until stopped.
+fn linger(node: &RosNode, out: &Publisher<Imu>) {
     let until = Instant::now() + Duration::from_millis(2000);
     while node.running() && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(20));
+        if out.wait_for_all_acked(Duration::from_millis(20)) {
+            return;
+        }
     }
 }
 
@@ -409,7 +416,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         q(0.99),
         q(1.0)
     ));
-    linger(node);
+    linger(node, out);
     Ok(())
 }
 

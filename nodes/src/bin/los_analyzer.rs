@@ -9,19 +9,23 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use eots_core::los_statistics::LosStatistics as RunStatistics;
 use eots_core::psd::{Detrend, Welch, WelchConfig, Window};
-use eots_core::simulate::LosStatistics as RunStatistics;
 use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::config;
+use eots_nodes::contract::axes;
+use eots_nodes::contract::reports::{
+    AnalyzerSummary, AxisLosSummary, MAX_LISTED_GAPS, Stream, StreamGap,
+};
+use eots_nodes::contract::topics;
 use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::sim_time::header;
 use eots_nodes::wait::Waiter;
-use eots_nodes::{config, topics};
 use ros2_client::{ParameterValue, Publisher};
-use serde::Serialize;
 
 const NAME: &str = "los_analyzer";
 const AXES: [&str; 2] = ["pan", "tilt"];
@@ -101,49 +105,9 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
     }
 }
 
-/// The run summary of one axis, µrad (as `eots simulate --json` prints it).
-#[derive(Debug, Serialize)]
-struct AxisSummary {
-    samples: usize,
-    los_rms_urad: f64,
-    los_peak_urad: f64,
-    los_rms_wideband_urad: f64,
-    los_mean_urad: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct Summary {
-    source: String,
-    loop_rate_hz: f64,
-    settle_s: f64,
-    jitter_highpass_hz: f64,
-    duration_s: f64,
-    gaps: u64,
-    /// Real time: gaps in the controller's effort commands (the loop open).
-    command_gaps: u64,
-    rejected: u64,
-    /// Every gap, in order (the first 1000).
-    gap_list: Vec<Gap>,
-    axes: std::collections::BTreeMap<String, AxisSummary>,
-}
-
-/// A stream that stopped for a while.
-#[derive(Debug, Clone, Serialize)]
-struct Gap {
-    /// `los` (the stream analyzed) or `effort_command`.
-    stream: &'static str,
-    /// Stamp (LOS: message stamp; effort: send time) of the sample that ended the gap, s:
-    /// since the Unix epoch in real time, simulated seconds in lockstep.
-    resumed_at_s: f64,
-    length_ms: f64,
-}
-
-/// Most gaps listed in the summary; the counts go on.
-const MAX_LISTED_GAPS: usize = 1000;
-
-fn note_gap(list: &mut Vec<Gap>, stream: &'static str, resumed_ns: i64, length_s: f64) {
+fn note_gap(list: &mut Vec<StreamGap>, stream: Stream, resumed_ns: i64, length_s: f64) {
     if list.len() < MAX_LISTED_GAPS {
-        list.push(Gap {
+        list.push(StreamGap {
             stream,
             resumed_at_s: resumed_ns as f64 * 1e-9,
             length_ms: length_s * 1e3,
@@ -219,7 +183,7 @@ fn run() -> Result<(), NodeError> {
     };
     let mut last_command_ns: Option<i64> = None;
     let mut command_gaps = 0u64;
-    let mut gap_list: Vec<Gap> = Vec::new();
+    let mut gap_list: Vec<StreamGap> = Vec::new();
     node.info(&format!(
         "analyzing {} at {rate_hz} Hz",
         node.resolve(if from_gyro {
@@ -255,8 +219,7 @@ fn run() -> Result<(), NodeError> {
         }
         if let Some(s) = &gyro_sub {
             while let Ok(Some((m, _))) = s.take() {
-                let w = &m.angular_velocity;
-                samples.push((m.header.stamp.to_nanos(), [w.z, w.y]));
+                samples.push((m.header.stamp.to_nanos(), axes::payload_rates(&m)));
             }
         }
         if !samples.is_empty() {
@@ -272,7 +235,7 @@ fn run() -> Result<(), NodeError> {
                     let dt_s = (sent_ns - last) as f64 * 1e-9;
                     if dt_s > limit_s {
                         command_gaps += 1;
-                        note_gap(&mut gap_list, "effort_command", sent_ns, dt_s);
+                        note_gap(&mut gap_list, Stream::EffortCommand, sent_ns, dt_s);
                         node.warn(&format!(
                             "no effort command for {:.1} ms: the loop was open ({command_gaps} such gaps)",
                             dt_s * 1e3
@@ -293,7 +256,7 @@ fn run() -> Result<(), NodeError> {
                 // Real-time stamps jitter by a period or two; a gap is a stream that stopped.
                 if dt_s > node.param_f64("gap_periods") / rate_hz {
                     gaps += 1;
-                    note_gap(&mut gap_list, "los", t, dt_s);
+                    note_gap(&mut gap_list, Stream::Los, t, dt_s);
                     if gaps.is_power_of_two() {
                         node.warn(&format!(
                             "gap of {:.1} ms in the LOS stream before t = {:.3} s ({gaps} gaps so far)",
@@ -347,7 +310,7 @@ fn run() -> Result<(), NodeError> {
             break;
         }
     }
-    let summary = Summary {
+    let summary = AnalyzerSummary {
         source: if from_gyro {
             "gyro".into()
         } else {
@@ -374,7 +337,7 @@ fn run() -> Result<(), NodeError> {
                 .ok()?;
                 Some((
                     name.to_string(),
-                    AxisSummary {
+                    AxisLosSummary {
                         samples: s.len(),
                         los_rms_urad: st.rms_rad * 1e6,
                         los_peak_urad: st.peak_rad * 1e6,
@@ -402,7 +365,7 @@ fn run() -> Result<(), NodeError> {
 
 /// The summary table on stdout. Written, not `println!`ed: a launcher that died with our pipe
 /// must not make the analyzer panic before its summary file is safe.
-fn print_table(s: &Summary) {
+fn print_table(s: &AnalyzerSummary) {
     use std::io::Write;
     let mut text = format!(
         "LOS summary ({}, {:.1} s of data, settle {} s, jitter above {} Hz, {} gaps, {} refused)\n",

@@ -25,10 +25,11 @@ use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::contract::reports::{RecorderStats, TopicReport};
+use eots_nodes::contract::topics;
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, peak_rss_kib, run_node, write_stats};
 use eots_nodes::sim_time::wall_ns;
-use eots_nodes::topics;
 use eots_nodes::wait::Waiter;
 use ros2_client::dds::rustdds::DomainParticipant;
 use ros2_client::ros2::QosPolicies;
@@ -42,27 +43,6 @@ fn suite_topic_of(node: &RosNode, name: &str) -> Option<&'static topics::SuiteTo
     topics::SUITE
         .iter()
         .find(|t| node.resolve(t.name) == resolved)
-}
-
-/// A QoS profile of ours as rosbag2 records it.
-fn offered_from_profile(q: &ros2_client::QosProfile) -> OfferedQos {
-    use ros2_client::qos;
-    OfferedQos {
-        reliability: match q.reliability {
-            qos::Reliability::BestEffort => Reliability::BestEffort,
-            qos::Reliability::Reliable { .. } => Reliability::Reliable,
-        },
-        durability: match q.durability {
-            qos::Durability::Volatile => Durability::Volatile,
-            qos::Durability::TransientLocal => Durability::TransientLocal,
-        },
-        history: match q.history {
-            qos::History::KeepLast { depth } => History::KeepLast {
-                depth: depth.min(u32::MAX as usize) as u32,
-            },
-            qos::History::KeepAll => History::KeepAll,
-        },
-    }
 }
 
 /// rosbag2's smallest `--max-bag-size`.
@@ -118,29 +98,23 @@ fn validate(name: &str, value: &ParameterValue) -> Result<(), String> {
     }
 }
 
-/// What one topic received, and what the DDS sequence numbers say it missed.
-#[derive(Debug, Default, serde::Serialize)]
+/// What one topic received ([`TopicReport`]), and the last DDS sequence number of each of its
+/// publishers, which tells what it missed.
+#[derive(Debug, Default)]
 struct TopicTally {
-    name: String,
-    #[serde(rename = "type")]
-    type_name: String,
-    received: u64,
-    /// Samples a publisher sent between two we received: lost on the way, or overwritten
-    /// in a history too small.
-    dds_sequence_gaps: u64,
-    publishers: usize,
-    #[serde(skip)]
+    report: TopicReport,
     last_sequence: HashMap<Gid, i64>,
 }
 
 impl TopicTally {
     fn note(&mut self, info: &MessageInfo) {
-        self.received += 1;
+        let r = &mut self.report;
+        r.received += 1;
         let seq = info.sequence_number();
         match self.last_sequence.insert(info.publisher_gid(), seq) {
-            Some(last) if seq > last + 1 => self.dds_sequence_gaps += (seq - last - 1) as u64,
+            Some(last) if seq > last + 1 => r.dds_sequence_gaps += (seq - last - 1) as u64,
             Some(_) => {}
-            None => self.publishers = self.last_sequence.len(),
+            None => r.publishers = self.last_sequence.len(),
         }
     }
 }
@@ -253,21 +227,10 @@ fn drain_all(
 ) -> Option<String> {
     for (drain, tally) in drains.iter_mut() {
         if let Err(e) = drain(bag, tally, closing) {
-            return Some(format!("{}: {}", tally.name, e.0));
+            return Some(format!("{}: {}", tally.report.name, e.0));
         }
     }
     None
-}
-
-#[derive(serde::Serialize)]
-struct RecorderStats<'a> {
-    topics: &'a [TopicTally],
-    message_count: u64,
-    files: Vec<String>,
-    bytes: u64,
-    wall_s: f64,
-    peak_rss_kib: Option<u64>,
-    error: Option<String>,
 }
 
 fn main() {
@@ -342,7 +305,7 @@ fn run() -> Result<(), NodeError> {
         let fallback = suite_topic_of(&node, &name)
             .filter(|t| t.type_name == type_name)
             .map_or(OfferedQos::default(), |t| {
-                offered_from_profile(&(t.offered)(node.use_sim_time()))
+                topics::bag_qos(&(t.offered)(node.use_sim_time()))
             });
         let drain = match type_name.as_str() {
             Imu::TYPE_NAME => recorder_for::<Imu>(&mut node, &mut waiter, &name, fallback)?,
@@ -374,8 +337,11 @@ fn run() -> Result<(), NodeError> {
             }
         };
         let tally = TopicTally {
-            name: node.resolve(&name),
-            type_name,
+            report: TopicReport {
+                name: node.resolve(&name),
+                type_name,
+                ..Default::default()
+            },
             ..Default::default()
         };
         drains.push((drain, tally));
@@ -393,7 +359,7 @@ fn run() -> Result<(), NodeError> {
         failed = drain_all(&mut drains, &mut bag, true);
     }
     let finished = bag.finish();
-    let tallies: Vec<TopicTally> = drains.into_iter().map(|(_, t)| t).collect();
+    let tallies: Vec<TopicReport> = drains.into_iter().map(|(_, t)| t.report).collect();
     let gaps: u64 = tallies.iter().map(|t| t.dds_sequence_gaps).sum();
     // A failed write is reported by `finish`, which says what the file kept.
     let error = match (&finished, failed) {
@@ -406,7 +372,7 @@ fn run() -> Result<(), NodeError> {
         .map(|t| format!("{} {} ({} gaps)", t.name, t.received, t.dds_sequence_gaps))
         .collect();
     let stats = RecorderStats {
-        topics: &tallies,
+        topics: tallies,
         message_count: finished.as_ref().map_or(0, |s| s.message_count),
         files: finished.as_ref().map_or_else(
             |_| Vec::new(),

@@ -18,8 +18,8 @@ pub fn workspace_root() -> PathBuf {
 
 /// The folder of real third-party test files, if present.
 ///
-/// Prints a loud `SKIPPED` line naming the test when absent (visible with `--nocapture` and in
-/// nextest's output), and panics instead when `EOTS_REQUIRE_SHARED_DATA=1`.
+/// Reports the test as [`skipped`] when absent, and panics instead when
+/// `EOTS_REQUIRE_SHARED_DATA=1`.
 pub fn shared_data(test_name: &str) -> Option<PathBuf> {
     let dir = std::env::var_os("EOTS_SHARED_DATA")
         .map(PathBuf::from)
@@ -33,11 +33,37 @@ pub fn shared_data(test_name: &str) -> Option<PathBuf> {
             dir.display()
         );
     }
-    eprintln!(
-        "!!!! SKIPPED {test_name}: third-party test data not found at {} (set EOTS_SHARED_DATA) !!!!",
-        dir.display()
+    skipped(
+        test_name,
+        &format!(
+            "third-party test data not found at {} (set EOTS_SHARED_DATA)",
+            dir.display()
+        ),
     );
     None
+}
+
+/// Reports test `test_name` as skipped for `reason`: a loud line on stderr, and a line in the
+/// file `EOTS_SKIP_LOG` names (`tests/run` sets it), which the runner's closing line counts, so
+/// a test that returns early is never counted as a pass.
+pub fn skipped(test_name: &str, reason: &str) {
+    eprintln!("!!!! SKIPPED {test_name}: {reason} !!!!");
+    if let Some(log) = std::env::var_os("EOTS_SKIP_LOG") {
+        use std::io::Write;
+        // One short append per line: lines of tests running in parallel do not interleave.
+        let line = format!("{test_name}: {reason}\n");
+        let written = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&log)
+            .and_then(|mut f| f.write_all(line.as_bytes()));
+        if let Err(e) = written {
+            panic!(
+                "cannot note the skip of {test_name} in {}: {e}",
+                PathBuf::from(log).display()
+            );
+        }
+    }
 }
 
 /// Like [`shared_data`] but returns a file or folder inside it.
@@ -60,8 +86,9 @@ pub fn dds_allowed(test_name: &str) -> bool {
     if std::env::var("EOTS_IN_NETNS").as_deref() == Ok("1") {
         return true;
     }
-    eprintln!(
-        "!!!! SKIPPED {test_name}: it opens DDS, which runs only inside tests/run's private network namespace !!!!"
+    skipped(
+        test_name,
+        "it opens DDS, which runs only inside tests/run's private network namespace",
     );
     false
 }

@@ -1,0 +1,331 @@
+//! `eots bode` and `eots simulate` on the paper configuration (paper §2.3-2.4).
+
+use crate::common;
+
+use common::{assert_refused, json};
+use eots_testkit::{scratch_dir, workspace_root};
+
+#[test]
+fn bode_reports_table3_orders_types_and_margins() {
+    let out = json(&["bode", "--json"]);
+    let expected = [
+        ("p", 0, 2, 1),
+        ("pi", 0, 2, 2),
+        ("pi_lpf", 1, 3, 3),
+        ("pi_lead", 1, 3, 2),
+        ("pi_lpf_lead", 2, 4, 3),
+    ];
+    for axis in ["pan", "tilt"] {
+        for (key, n, d, ty) in expected {
+            let c = &out["axes"][axis]["controllers"][key];
+            assert_eq!(c["num"].as_array().unwrap().len() - 1, n, "{axis} {key}");
+            assert_eq!(c["den"].as_array().unwrap().len() - 1, d, "{axis} {key}");
+            assert_eq!(c["type"], ty, "{axis} {key}");
+            assert!(c["crossover_hz"].as_f64().unwrap() > 1.0);
+        }
+        let chosen = &out["axes"][axis]["controllers"]["pi_lpf_lead"];
+        // The path that acts in flight: θ/ω_base = c · θ/T_d (same denominator).
+        let base = &chosen["base_rate_to_los"];
+        assert_eq!(base["den"], chosen["den"]);
+        let (n0, b0) = (
+            chosen["num"][0].as_f64().unwrap(),
+            base["num"][0].as_f64().unwrap(),
+        );
+        assert!(
+            (b0 / n0 - 0.0017).abs() < 1e-12,
+            "viscous coefficient of Table 4"
+        );
+        assert!(chosen["gain_margin_db"].as_f64().unwrap() >= 6.0, "{axis}");
+        assert!(
+            chosen["phase_margin_deg"].as_f64().unwrap() >= 40.0,
+            "{axis}"
+        );
+    }
+    let only = json(&["bode", "--axis", "tilt", "--json"]);
+    assert!(only["axes"]["pan"].is_null() && only["axes"]["tilt"].is_object());
+}
+
+#[test]
+fn paper_config_meets_table5_with_margins_and_torque_limit() {
+    let out = json(&["simulate", "--json"]);
+    assert_eq!(out["controller"], "pi_lpf_lead");
+    let config =
+        std::fs::read_to_string(workspace_root().join("launch_configs/paper.yaml")).unwrap();
+    let cfg = eots_core::gimbal_config::GimbalConfig::from_yaml(&config).unwrap();
+    for (axis, table5_urad, table2_rms) in [("pan", 46.0, 0.0559), ("tilt", 107.0, 0.126)] {
+        let a = &out["axes"][axis];
+        let los = a["los_rms_urad"].as_f64().unwrap();
+        assert!(los <= table5_urad, "{axis}: {los} µrad");
+        assert!(a["gain_margin_db"].as_f64().unwrap() >= 6.0);
+        assert!(a["phase_margin_deg"].as_f64().unwrap() >= 40.0);
+        let limit = match axis {
+            "pan" => cfg.pan.actuator.torque_limit_nm,
+            _ => cfg.tilt.actuator.torque_limit_nm,
+        };
+        assert!(a["torque_peak_nm"].as_f64().unwrap() < limit);
+        let d = a["disturbance_rms_rad_s"].as_f64().unwrap();
+        assert!(
+            (d / table2_rms - 1.0).abs() < 0.02,
+            "{axis}: disturbance {d}"
+        );
+    }
+}
+
+#[test]
+fn the_shapes_rank_as_the_paper_finds() {
+    let los = |c: &str| {
+        let out = json(&["simulate", "--controller", c, "--duration", "20", "--json"]);
+        out["axes"]["tilt"]["los_rms_urad"].as_f64().unwrap()
+    };
+    let (p, pi_lpf_lead) = (los("p"), los("pi_lpf_lead"));
+    // Type 1 (P) lets the LOS wander (several times the jitter, even above 1 Hz); the selected
+    // PI(LPF) LEAD holds it best.
+    assert!(p > 5.0 * pi_lpf_lead, "{p} vs {pi_lpf_lead}");
+    for c in ["pi", "pi_lpf", "pi_lead"] {
+        assert!(los(c) > pi_lpf_lead, "{c}");
+    }
+}
+
+#[test]
+fn simulation_is_bit_reproducible_and_seeded() {
+    let dir = scratch_dir("simulate_seed");
+    let run = |seed: &str, name: &str| {
+        let p = dir.join(name);
+        json(&[
+            "simulate".as_ref(),
+            "--duration".as_ref(),
+            "7".as_ref(),
+            "--seed".as_ref(),
+            seed.as_ref(),
+            "--out".as_ref(),
+            p.as_os_str(),
+            "--json".as_ref(),
+        ]);
+        std::fs::read(p).unwrap()
+    };
+    assert_eq!(run("4", "a.csv"), run("4", "b.csv"));
+    assert_ne!(run("4", "a.csv"), run("5", "c.csv"));
+    // The MCAP holds the same run on the node suite's topics, and is just as reproducible.
+    assert_eq!(run("4", "a.mcap"), run("4", "b.mcap"));
+    let info = json(&[
+        "info".as_ref(),
+        dir.join("a.mcap").as_os_str(),
+        "--json".as_ref(),
+    ]);
+    let topics: Vec<(String, String, u64)> = info["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            (
+                t["name"].as_str().unwrap().to_string(),
+                t["type_name"].as_str().unwrap().to_string(),
+                t["message_count"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    let expect = |name: &str, ty: &str| (name.to_string(), ty.to_string(), 7000);
+    assert_eq!(
+        topics,
+        [
+            expect("/gimbal/effort_command", "std_msgs/msg/Float64MultiArray"),
+            expect("/gimbal/gyro", "sensor_msgs/msg/Imu"),
+            expect("/gimbal/joint_states", "sensor_msgs/msg/JointState"),
+            expect("/gimbal/los_error", "eots_msgs/msg/LosError"),
+        ]
+    );
+}
+
+#[test]
+fn bad_configs_are_refused_naming_the_field() {
+    let dir = scratch_dir("bad_config");
+    let good = std::fs::read_to_string(workspace_root().join("launch_configs/paper.yaml")).unwrap();
+    let cases = [
+        (
+            "inertia.yaml",
+            good.replacen("inertia_kg_m2: 0.001670", "inertia_kg_m2: -1.0", 1),
+            "pan.plant.inertia_kg_m2",
+        ),
+        (
+            "rates.yaml",
+            good.replace("plant_rate_hz: 10000.0", "plant_rate_hz: 2500.0"),
+            "plant_rate_hz",
+        ),
+        (
+            "lead.yaml",
+            good.replacen("lead_pole_hz: 60.0", "lead_pole_hz: 10.0", 1),
+            "pan.controller.lead_pole_hz",
+        ),
+        (
+            "shape.yaml",
+            good.replacen("shape: pi_lpf_lead", "shape: pid", 1),
+            "pid",
+        ),
+        (
+            "unknown.yaml",
+            good.replace("loop_rate_hz: 1000.0", "loop_rate_hz: 1000.0\nloop_hz: 5"),
+            "loop_hz",
+        ),
+        (
+            "friction.yaml",
+            good.replacen("coulomb_nm: 0.00144", "coulomb_nm: 0.01", 1),
+            "pan.plant.friction.coulomb_nm",
+        ),
+    ];
+    for (file, text, needle) in cases {
+        let p = dir.join(file);
+        std::fs::write(&p, text).unwrap();
+        let args = [
+            "simulate".to_string(),
+            "--config".into(),
+            p.display().to_string(),
+        ];
+        assert_refused(&args, &[file, needle]);
+    }
+    // The shipped config next to its profile loads from its folder.
+    let shipped = workspace_root().join("launch_configs/paper.yaml");
+    let out = json(&[
+        "simulate".as_ref(),
+        "--config".as_ref(),
+        shipped.as_os_str(),
+        "--duration".as_ref(),
+        "6".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert!(out["axes"]["pan"]["los_rms_urad"].as_f64().unwrap() > 0.0);
+    assert_refused(&["simulate", "--controller", "pid"], &["pid"]);
+    assert_refused(&["simulate", "--duration", "2"], &["settle_s"]);
+    assert_refused(&["simulate", "--out", "run.wav"], &["run.wav"]);
+}
+
+#[test]
+fn identify_round_trip_through_the_experiment_file() {
+    let dir = scratch_dir("identify");
+    for axis in ["pan", "tilt"] {
+        let exp = dir.join(format!("{axis}.csv"));
+        let truth = json(&[
+            "identify".as_ref(),
+            "--generate".as_ref(),
+            exp.as_os_str(),
+            "--axis".as_ref(),
+            axis.as_ref(),
+            "--json".as_ref(),
+        ]);
+        let id = json(&["identify".as_ref(), exp.as_os_str(), "--json".as_ref()]);
+        for key in [
+            "inertia_kg_m2",
+            "static_friction_nm",
+            "viscous_nm_s_per_rad",
+        ] {
+            let (got, want) = (
+                id[key].as_f64().unwrap(),
+                truth["true"][key].as_f64().unwrap(),
+            );
+            assert!(
+                (got / want - 1.0).abs() < 0.05,
+                "{axis} {key}: {got} vs {want}"
+            );
+        }
+    }
+    let bad = dir.join("bad.csv");
+    std::fs::write(
+        &bad,
+        "# torque_constant_nm_per_a: 0.1\nrecord,test,t_s,current_a,rate_rad_s\n0,sine,0,1,x\n",
+    )
+    .unwrap();
+    assert_refused(
+        &["identify".to_string(), bad.display().to_string()],
+        &["bad.csv", "line 3", "rate_rad_s"],
+    );
+    let no_kt = dir.join("nokt.csv");
+    std::fs::write(
+        &no_kt,
+        "record,test,t_s,current_a,rate_rad_s\n0,sine,0,1,0\n",
+    )
+    .unwrap();
+    assert_refused(
+        &["identify".to_string(), no_kt.display().to_string()],
+        &["nokt.csv", "torque_constant"],
+    );
+}
+
+#[test]
+fn tune_keeps_the_limits_and_does_not_make_things_worse() {
+    let dir = scratch_dir("tune");
+    let out = dir.join("tuned.yaml");
+    let r = json(&[
+        "tune".as_ref(),
+        "--evaluation-s".as_ref(),
+        "5".as_ref(),
+        "--max-evaluations".as_ref(),
+        "40".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    for axis in ["pan", "tilt"] {
+        let (b, a) = (&r["axes"][axis]["before"], &r["axes"][axis]["after"]);
+        assert!(a["margins"]["gain_margin_db"].as_f64().unwrap() >= 6.0);
+        assert!(a["margins"]["phase_margin_deg"].as_f64().unwrap() >= 40.0);
+        assert!(a["torque_peak_nm"].as_f64().unwrap() < 0.5);
+        // Not worse than where it started, on the full run (the search scores 5 s runs), and
+        // the search did search.
+        let (before_urad, after_urad) = (
+            b["los_rms_urad"].as_f64().unwrap(),
+            a["los_rms_urad"].as_f64().unwrap(),
+        );
+        assert!(
+            after_urad <= before_urad,
+            "{axis}: tuned {after_urad} µrad, untuned {before_urad} µrad"
+        );
+        assert!(r["axes"][axis]["simulated"].as_u64().unwrap() > 1, "{r}");
+    }
+    // The written config is valid and simulates.
+    let tuned =
+        eots_core::gimbal_config::GimbalConfig::from_yaml(&std::fs::read_to_string(&out).unwrap())
+            .unwrap();
+    assert_eq!(
+        tuned.pan.controller.shape,
+        eots_core::controller::ControllerShape::PiLpfLead
+    );
+}
+
+#[test]
+fn a_real_flight_log_drives_the_gimbal() {
+    let Some(csv) = eots_testkit::shared_file("simulate_flight_log", "euroc-v1-01-easy/imu0.csv")
+    else {
+        return;
+    };
+    let out = json(&[
+        "simulate".as_ref(),
+        "--log".as_ref(),
+        csv.as_os_str(),
+        "--from".as_ref(),
+        "5".as_ref(),
+        "--to".as_ref(),
+        "140".as_ref(),
+        "--json".as_ref(),
+    ]);
+    // The run is as long as the window (less one sample); pan takes yaw, tilt takes pitch.
+    assert!((out["duration_s"].as_f64().unwrap() - 135.0).abs() < 0.01);
+    assert!(out["disturbance"].as_str().unwrap().contains("imu0.csv"));
+    for (axis, body_rms) in [("pan", 0.174), ("tilt", 0.119)] {
+        let a = &out["axes"][axis];
+        let d = a["disturbance_rms_rad_s"].as_f64().unwrap();
+        assert!((d / body_rms - 1.0).abs() < 0.05, "{axis}: {d}");
+        let los = a["los_rms_urad"].as_f64().unwrap();
+        assert!(los > 1.0 && los < 1000.0, "{axis}: {los}");
+    }
+    assert_refused(
+        &[
+            "simulate".to_string(),
+            "--log".into(),
+            csv.display().to_string(),
+            "--from".into(),
+            "140".into(),
+            "--to".into(),
+            "144".into(),
+        ],
+        &["imu0.csv", "settle_s"],
+    );
+}

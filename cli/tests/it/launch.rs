@@ -1,0 +1,300 @@
+//! `eots launch`: the node suite as processes over DDS (inside tests/run's network namespace).
+
+use crate::common;
+
+use common::{assert_refused, eots_env, json, json_env};
+use eots_testkit::{dds_allowed, scratch_dir};
+
+fn node_bins_built() {
+    let dir = std::path::Path::new(env!("CARGO_BIN_EXE_eots"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    for n in common::node_executables() {
+        assert!(
+            dir.join(n).is_file(),
+            "{n} not built in {}: build the workspace (tests/run does)",
+            dir.display()
+        );
+    }
+}
+
+#[test]
+fn lockstep_launch_equals_the_in_process_simulation_and_records_the_run() {
+    if !dds_allowed("lockstep_launch_equals_the_in_process_simulation_and_records_the_run") {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_lockstep");
+    // Each DDS test on a domain of its own: nextest runs tests at the same time.
+    let run = json_env(
+        &[
+            "launch".as_ref(),
+            "--duration".as_ref(),
+            "7".as_ref(),
+            "--out-dir".as_ref(),
+            dir.as_os_str(),
+            "--json".as_ref(),
+        ],
+        &[("ROS_DOMAIN_ID", "81")],
+    );
+    assert_eq!(run["outcome"], "completed", "{run}");
+    for n in run["nodes"].as_array().unwrap() {
+        assert_eq!(n["exit_code"], 0, "{n}");
+    }
+    assert!(run["incidents"].as_array().unwrap().is_empty(), "{run}");
+    let sim = json(&["simulate", "--duration", "7", "--json"]);
+    for axis in ["pan", "tilt"] {
+        for key in [
+            "los_rms_urad",
+            "los_peak_urad",
+            "los_rms_wideband_urad",
+            "los_mean_urad",
+        ] {
+            let a = run["summary"]["axes"][axis][key].as_f64().unwrap();
+            let b = sim["axes"][axis][key].as_f64().unwrap();
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs(),
+                "{axis} {key}: DDS {a} vs in-process {b}"
+            );
+        }
+        assert_eq!(run["summary"]["axes"][axis]["samples"], 7000);
+    }
+    // The bag holds every period of the loop.
+    let bag = run["bag"].as_str().unwrap();
+    let info = json(&["info", bag, "--json"]);
+    let count = |topic: &str| {
+        info["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["name"] == topic)
+            .map(|t| t["message_count"].as_u64().unwrap())
+    };
+    for topic in [
+        "/gimbal/gyro",
+        "/gimbal/effort_command",
+        "/gimbal/los_error",
+        "/gimbal/joint_states",
+    ] {
+        assert_eq!(count(topic), Some(7000), "{topic}");
+    }
+    assert!(count("/disturbance/imu").unwrap() >= 70_001);
+    assert!(
+        std::path::Path::new(bag)
+            .with_file_name("metadata.yaml")
+            .is_file()
+    );
+    // `eots simulate --out` writes what the lockstep nodes publish: the same messages, byte for
+    // byte, on every gimbal topic (one set of builders, one base-angle integration).
+    let sim_bag = dir.join("sim.mcap");
+    json(&[
+        "simulate".as_ref(),
+        "--duration".as_ref(),
+        "7".as_ref(),
+        "--out".as_ref(),
+        sim_bag.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    for topic in [
+        "/gimbal/gyro",
+        "/gimbal/joint_states",
+        "/gimbal/effort_command",
+        "/gimbal/los_error",
+    ] {
+        let (over_dds, in_process) = (payloads(bag.as_ref(), topic), payloads(&sim_bag, topic));
+        assert_eq!(over_dds.len(), in_process.len(), "{topic}");
+        if let Some(k) = (0..over_dds.len()).find(|&k| over_dds[k] != in_process[k]) {
+            panic!("{topic}: message {k} differs between the lockstep bag and simulate --out");
+        }
+    }
+}
+
+/// The payloads of `topic` in `bag`, in the order written.
+fn payloads(bag: &std::path::Path, topic: &str) -> Vec<Vec<u8>> {
+    let bytes = std::fs::read(bag).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| m.data.to_vec())
+        .collect()
+}
+
+#[test]
+fn a_node_that_fails_to_start_fails_the_run_with_the_reason_in_its_log() {
+    if !dds_allowed("a_node_that_fails_to_start_fails_the_run_with_the_reason_in_its_log") {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_failure");
+    let cfg = dir.join("bad_gain.yaml");
+    let paper = std::fs::read_to_string(
+        eots_testkit::workspace_root().join("launch_configs/paper_launch.yaml"),
+    )
+    .unwrap();
+    let text = paper
+        .replace("gimbal_config: paper.yaml", &format!("gimbal_config: {}", eots_testkit::workspace_root().join("launch_configs/paper.yaml").display()))
+        .replace("  - executable: stabilization_controller\n    restart: never\n", "  - executable: stabilization_controller\n    restart: on-failure\n    max_restarts: 1\n    parameters:\n      pan.kp_nm_s_per_rad: -1.0\n");
+    std::fs::write(&cfg, text).unwrap();
+    let out = eots_env(
+        &[
+            "launch".as_ref(),
+            cfg.as_os_str(),
+            "--duration".as_ref(),
+            "7".as_ref(),
+            "--no-record".as_ref(),
+            "--out-dir".as_ref(),
+            dir.as_os_str(),
+        ],
+        &[("ROS_DOMAIN_ID", "82")],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let last = stderr.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("eots: error: a node failed: stabilization_controller exited with code 2"),
+        "{last}"
+    );
+    // Restarted once per its policy, then given up; the report says so.
+    assert!(stdout.contains("restarted (1 of 1)"), "{stdout}");
+    let log = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .find(|e| e.file_name().to_string_lossy().starts_with("run-"))
+        .map(|e| e.path().join("logs/stabilization_controller.err.log"))
+        .unwrap();
+    let log = std::fs::read_to_string(log).unwrap();
+    assert!(log.contains("pan.kp_nm_s_per_rad"), "{log}");
+}
+
+#[test]
+fn bad_launch_configs_are_refused_naming_the_problem() {
+    let dir = scratch_dir("launch_bad");
+    let paper = std::fs::read_to_string(
+        eots_testkit::workspace_root().join("launch_configs/paper_launch.yaml"),
+    )
+    .unwrap();
+    for (name, text, needle) in [
+        (
+            "format.yaml",
+            paper.replace("eots-launch/1", "eots-launch/9"),
+            "eots-launch/1",
+        ),
+        (
+            "exe.yaml",
+            paper.replace("executable: los_analyzer", "executable: rm"),
+            "unknown executable",
+        ),
+        (
+            "missing.yaml",
+            paper.replace("  - executable: los_analyzer\n    restart: never\n", ""),
+            "los_analyzer is missing",
+        ),
+        (
+            "duration.yaml",
+            paper.replace("duration_s: 20.0", "duration_s: -1"),
+            "duration_s",
+        ),
+        (
+            "field.yaml",
+            paper.replace("time: lockstep", "time: lockstep\nspeed: 3"),
+            "speed",
+        ),
+        (
+            "gimbal.yaml",
+            paper.replace("gimbal_config: paper.yaml", "gimbal_config: nowhere.yaml"),
+            "nowhere.yaml",
+        ),
+        ("yaml.yaml", "nodes: [".to_string(), "yaml.yaml"),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        assert_refused(
+            &[
+                "launch".as_ref(),
+                p.as_os_str(),
+                "--out-dir".as_ref(),
+                dir.as_os_str(),
+            ],
+            &[needle],
+        );
+    }
+    assert_refused(&["launch", "--duration", "0"], &["--duration"]);
+    assert_refused(
+        &["launch", "/nonexistent/launch.yaml"],
+        &["/nonexistent/launch.yaml"],
+    );
+}
+
+#[test]
+fn ctrl_c_stops_a_real_time_run_cleanly_and_keeps_the_recording() {
+    if !dds_allowed("ctrl_c_stops_a_real_time_run_cleanly_and_keeps_the_recording") {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_ctrl_c");
+    // The real-time config, with a short settling time so that the summary exists however
+    // slowly a busy machine starts the nodes.
+    let root = eots_testkit::workspace_root();
+    let text = std::fs::read_to_string(root.join("launch_configs/realtime_launch.yaml"))
+        .unwrap()
+        .replace("gimbal_config: paper.yaml", &format!("gimbal_config: {}", root.join("launch_configs/paper.yaml").display()))
+        .replace("  - executable: los_analyzer\n    restart: never\n", "  - executable: los_analyzer\n    restart: never\n    parameters:\n      settle_s: 1.0\n");
+    assert!(text.contains("settle_s: 1.0"));
+    let cfg = dir.join("realtime.yaml");
+    std::fs::write(&cfg, text).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_eots"))
+        .args([
+            "launch".as_ref(),
+            cfg.as_os_str(),
+            "--duration".as_ref(),
+            "120".as_ref(),
+            "--out-dir".as_ref(),
+            dir.as_os_str(),
+            "--json".as_ref(),
+        ])
+        .env("ROS_DOMAIN_ID", "83")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the loop is closed, 4 s of it (3 s past the analyzer's settling time), then Ctrl-C.
+    let mut log = common::LiveStderr::of(&mut child);
+    log.wait_for(
+        "stabilization_controller",
+        "acted on: loop closed",
+        1,
+        std::time::Duration::from_secs(30),
+    );
+    std::thread::sleep(std::time::Duration::from_secs(4));
+    let sent = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = log.rest();
+    assert!(out.status.success(), "{stderr}");
+    let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(run["outcome"], "interrupted");
+    assert!(run["wall_s"].as_f64().unwrap() < 30.0, "{run}");
+    for n in run["nodes"].as_array().unwrap() {
+        assert_eq!(
+            n["exit_code"], 0,
+            "{n}: every node stopped on SIGINT, none killed"
+        );
+    }
+    // Several seconds of real-time data at 1 kHz (after start-up and discovery): the analyzer's
+    // summary covers what came after the settling time, and the recorder finished its file.
+    let pan = &run["summary"]["axes"]["pan"];
+    assert!(pan["samples"].as_u64().unwrap() > 2_000, "{run}");
+    assert!(pan["los_rms_urad"].as_f64().unwrap() > 0.0);
+    let info = json(&["info", run["bag"].as_str().unwrap(), "--json"]);
+    let topics = info["topics"].as_array().unwrap();
+    assert_eq!(topics.len(), 5, "{info}");
+    for t in topics.iter().filter(|t| t["name"] != "/los/statistics") {
+        assert!(t["message_count"].as_u64().unwrap() > 1_000, "{t}");
+    }
+}

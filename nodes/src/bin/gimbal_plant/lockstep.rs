@@ -1,0 +1,154 @@
+//! Lockstep: publish `/clock` and the period's gyro sample, wait for the controller's command
+//! for it and the disturbance samples the period spans, advance one period. Deterministic, and
+//! bit for bit `eots simulate` of the same config.
+
+use std::time::{Duration, Instant};
+
+use eots_msgs::builtin_interfaces::Time;
+use eots_msgs::rosgraph_msgs::Clock;
+use eots_nodes::contract::reports::{LockstepStats, PlantStats};
+use eots_nodes::contract::topics;
+use eots_nodes::plant::{BaseBuffer, check_command};
+use eots_nodes::runtime::{NodeError, write_stats};
+
+use crate::Plant;
+
+/// How often `/clock` is repeated while the plant waits for a command.
+const CLOCK_REPEAT: Duration = Duration::from_millis(100);
+
+pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
+    let Plant {
+        node,
+        cfg,
+        periods,
+        limits,
+        base_sub,
+        effort_sub,
+        waiter,
+        out,
+    } = p;
+    let (periods, limits) = (*periods, *limits);
+    let timeout = Duration::from_secs_f64(node.param_f64("lockstep_timeout_s"));
+    let sub = (cfg.plant_rate_hz / cfg.loop_rate_hz).round() as u64;
+    let mut base = BaseBuffer::new(cfg.plant_rate_hz, [cfg.pan.base_axis, cfg.tilt.base_axis]);
+    let drain_base = |base: &mut BaseBuffer, node: &eots_nodes::runtime::RosNode| {
+        while let Ok(Some((imu, _))) = base_sub.take() {
+            base.push(&imu).map_err(|e| {
+                node.error(&e);
+                NodeError(e)
+            })?;
+        }
+        Ok::<(), NodeError>(())
+    };
+    // Wait for the first disturbance sample to build the axes at rest on the moving base.
+    let start = Instant::now();
+    while base.is_empty() {
+        if !node.running() {
+            return Ok(());
+        }
+        if start.elapsed() > timeout {
+            return Err(NodeError(format!(
+                "lockstep: no disturbance on {} within {timeout:?}",
+                node.resolve(topics::BASE_IMU)
+            )));
+        }
+        waiter.wait(Duration::from_millis(20));
+        drain_base(&mut base, node)?;
+    }
+    let first = base.front().unwrap_or_default();
+    let mut sims = crate::axes(cfg, first, None)?;
+    let mut last_command = [0.0f64; 2];
+    let mut refused = 0u64;
+    let started = Instant::now();
+    let mut k = 0u64;
+    while periods == 0 || k < periods {
+        if !node.running() {
+            node.warn(&format!("stopped at step {k} of {periods}"));
+            return Ok(());
+        }
+        let t_ns = (k as f64 * 1e9 / cfg.loop_rate_hz).round() as i64;
+        let clock = Clock {
+            clock: Time::from_nanos(t_ns).unwrap_or_default(),
+        };
+        let _ = out.clock.publish(clock);
+        let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
+        out.publish(t_ns, gyro, &sims);
+        // This period's command, then the disturbance over the period.
+        let wait_from = Instant::now();
+        let mut last_clock = wait_from;
+        let command = loop {
+            match effort_sub.take() {
+                Ok(Some((cmd, _))) => match check_command(&cmd, limits) {
+                    Ok(c) => break c,
+                    Err(e) => {
+                        refused += 1;
+                        if refused.is_power_of_two() {
+                            node.warn(&format!("{e} ({refused} refused)"));
+                        }
+                        break last_command;
+                    }
+                },
+                Ok(None) => {}
+                Err(e) => node.warn(&format!("effort: {e:?}")),
+            }
+            if !node.running() {
+                return Ok(());
+            }
+            if wait_from.elapsed() > timeout {
+                return Err(NodeError(format!(
+                    "lockstep: no effort command for step {k} on {} within {timeout:?}",
+                    node.resolve(topics::EFFORT)
+                )));
+            }
+            // Still at this step: a controller that (re)started meanwhile learns the time from
+            // /clock, so it answers this period's gyro sample and none of the history before it.
+            if last_clock.elapsed() > CLOCK_REPEAT {
+                let _ = out.clock.publish(clock);
+                last_clock = Instant::now();
+            }
+            waiter.wait(Duration::from_millis(20));
+        };
+        last_command = command;
+        let n0 = k * sub;
+        let spans = loop {
+            drain_base(&mut base, node)?;
+            if let (Some(a), Some(b)) = (base.span(0, n0, n0 + sub), base.span(1, n0, n0 + sub)) {
+                break [a, b];
+            }
+            if !node.running() {
+                return Ok(());
+            }
+            if wait_from.elapsed() > timeout {
+                return Err(NodeError(format!(
+                    "lockstep: disturbance samples up to {} missing",
+                    n0 + sub
+                )));
+            }
+            waiter.wait(Duration::from_millis(20));
+        };
+        for (sim, (span, c)) in sims.iter_mut().zip(spans.iter().zip(command)) {
+            sim.advance(c, span);
+        }
+        base.drop_before(n0 + sub);
+        k += 1;
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let stats = LockstepStats {
+        steps: k,
+        wall_s: wall,
+        steps_per_s: k as f64 / wall,
+        realtime_factor: k as f64 / cfg.loop_rate_hz / wall,
+        commands_refused: refused,
+    };
+    node.info(&format!(
+        "lockstep done: {k} steps in {wall:.2} s = {:.0} steps/s ({:.1}x real time), {refused} commands refused",
+        stats.steps_per_s, stats.realtime_factor
+    ));
+    let path = node.param_string("stats_path");
+    if !path.is_empty() {
+        write_stats(&path, &PlantStats::Lockstep(stats))?;
+    }
+    // Let reliable readers take the last samples before the writers go away.
+    std::thread::sleep(Duration::from_millis(300));
+    Ok(())
+}

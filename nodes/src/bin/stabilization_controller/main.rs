@@ -1,0 +1,296 @@
+//! The pan/tilt rate loops on the payload gyro (paper §2.3): each gyro sample gives one effort
+//! command. Every gain and limit is a ROS 2 parameter, checked when set (field ranges of the
+//! gimbal config, and the discrete loop must stay stable) with the reason returned to the caller.
+//! A stale gyro stream gives zero effort and a warning.
+//!
+//! A controller that starts or restarts next to a running loop acts only on fresh gyro samples
+//! (stamped within `max_gyro_age_s` of the wall clock, or not before the latest `/clock` on sim
+//! time), never on history a publisher keeps for late joiners, and ramps its input from zero over
+//! `start_ramp_s`: a gimbal that drifted while the loop was open is caught gently, not slewed.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use eots_core::gimbal_config::GimbalAxis;
+use eots_core::rate_loop::DiscreteRateController;
+use eots_msgs::sensor_msgs::Imu;
+use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::config;
+use eots_nodes::contract::axes;
+use eots_nodes::contract::reports::{ControllerStats, WallGap};
+use eots_nodes::contract::topics;
+use eots_nodes::input_guard::{StampGuard, Verdict};
+use eots_nodes::params::{self};
+use eots_nodes::runtime::{BackgroundStats, NodeError, RosNode, run_node, write_stats};
+use eots_nodes::sim_time::{NodeClock, wall_ns};
+use eots_nodes::wait::Waiter;
+
+mod gains;
+mod inputs;
+
+use gains::{apply, apply_field, check_stable, specs};
+use inputs::{Freshness, GAP_LISTED, PAUSE_LISTED, check_rate_command, start_ramp};
+
+const NAME: &str = "stabilization_controller";
+
+/// Logged once, when the first effort command goes out.
+const LOOP_CLOSED: &str = "first gyro sample acted on: loop closed";
+
+fn main() {
+    run_node(NAME, run)
+}
+
+fn run() -> Result<(), NodeError> {
+    let loaded = config::load_from_args(NAME).map_err(NodeError)?;
+    // The command line's gains are taken together (a new shape and its gain may only be stable
+    // as a pair), then every loop they touched must be stable.
+    let mut start = loaded.config.clone();
+    let mut touched = Vec::new();
+    for (k, v) in &config::args_parameters(NAME) {
+        let (cfg, axis) = apply_field(&start, k, v).map_err(NodeError)?;
+        start = cfg;
+        touched.extend(axis.map(|a| (a, k.clone())));
+    }
+    for (axis, name) in touched {
+        start = check_stable(start, axis, &name).map_err(NodeError)?;
+    }
+    let shared = Arc::new(Mutex::new(start.clone()));
+    let for_validator = Arc::clone(&shared);
+    let validator: params::Validator = Arc::new(move |name, value| {
+        let cfg = for_validator
+            .lock()
+            .map_err(|_| "internal lock".to_string())?;
+        apply(&cfg, name, value).map(|_| ())
+    });
+    // Each start-up value, checked again on top of all of them, passes: `start` holds them.
+    let mut node = RosNode::start(NAME, &specs(&loaded.config), Arc::clone(&validator))?;
+    let cfg0 = shared
+        .lock()
+        .map_err(|_| NodeError("internal lock".into()))?
+        .clone();
+    let mut loops: Vec<DiscreteRateController> = GimbalAxis::ALL
+        .iter()
+        .map(|&a| {
+            DiscreteRateController::new(
+                cfg0.axis(a).controller,
+                cfg0.loop_rate_hz,
+                cfg0.axis(a).actuator.torque_limit_nm,
+            )
+        })
+        .collect();
+
+    let mut gyro = node.subscription::<Imu>(
+        topics::GYRO,
+        Imu::TYPE_NAME,
+        topics::loop_stream_reader(node.use_sim_time()),
+    )?;
+    let mut rate_cmd = node.subscription::<Float64MultiArray>(
+        topics::RATE_COMMAND,
+        Float64MultiArray::TYPE_NAME,
+        topics::reliable_reader(10),
+    )?;
+    let effort = node.publisher::<Float64MultiArray>(
+        topics::EFFORT,
+        topics::offered_qos(topics::EFFORT, node.use_sim_time()),
+    )?;
+    let mut waiter = Waiter::new()?;
+    let mut clock = NodeClock::new(&mut node, &mut waiter)?;
+    waiter.watch(&mut gyro)?;
+    waiter.watch(&mut rate_cmd)?;
+    let period_ns = (1e9 / cfg0.loop_rate_hz).round() as i64;
+    node.info(&format!(
+        "{} at {} Hz on {}: pan {} kp {}, tilt {} kp {}",
+        loaded.name,
+        cfg0.loop_rate_hz,
+        node.resolve(topics::GYRO),
+        cfg0.pan.controller.shape.key(),
+        cfg0.pan.controller.kp_nm_s_per_rad,
+        cfg0.tilt.controller.shape.key(),
+        cfg0.tilt.controller.kp_nm_s_per_rad
+    ));
+
+    let mut target = [0.0f64; 2];
+    let mut last_gyro = Instant::now();
+    let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
+    let mut stale = false;
+    let mut commands_refused = 0u64;
+    let mut updates = 0u64;
+    let mut freshness = Freshness::default();
+    let mut stats = ControllerStats::default();
+    let stats_path = node.param_string("stats_path");
+    let stats_writer = BackgroundStats::new(node.name())?;
+    let stale_timeout =
+        |node: &RosNode| Duration::from_secs_f64(node.param_f64("stale_timeout_s").max(1e-3));
+    while node.running() {
+        let slept_from = Instant::now();
+        waiter.wait(Duration::from_millis(5));
+        // The wait returns within 5 ms: sleeping longer is this process not running (a host
+        // hiccup), told apart from a gyro stream that stalled while we ran.
+        let slept = slept_from.elapsed();
+        if slept > PAUSE_LISTED {
+            stats.pauses.push(WallGap {
+                ended_at_unix_s: wall_ns() as f64 * 1e-9,
+                length_ms: slept.as_secs_f64() * 1e3,
+            });
+        }
+        // Parameters set at run time: already validated, now applied without resetting state.
+        while let Ok((name, value)) = node.parameter_changes.try_recv() {
+            let mut cfg = shared
+                .lock()
+                .map_err(|_| NodeError("internal lock".into()))?;
+            match apply(&cfg, &name, &value) {
+                // The services also report the start-up values once: nothing to do for those.
+                Ok(new) if new != *cfg => {
+                    *cfg = new;
+                    for (i, &a) in GimbalAxis::ALL.iter().enumerate() {
+                        loops[i]
+                            .retune(cfg.axis(a).controller, cfg.axis(a).actuator.torque_limit_nm);
+                    }
+                    node.info(&format!("{name} set to {}", params::show(&value)));
+                }
+                Ok(_) => {}
+                Err(e) => node.warn(&format!("{name}: {e}")),
+            }
+        }
+        if node.param_bool("follow_rate_command") {
+            let max_rate = node.param_f64("max_rate_command_rad_s");
+            while let Ok(Some((cmd, _))) = rate_cmd.take() {
+                match check_rate_command(&cmd.data, max_rate) {
+                    Ok(t) => target = t,
+                    Err(e) => {
+                        commands_refused += 1;
+                        if commands_refused.is_power_of_two() {
+                            node.warn(&format!(
+                                "rate command refused: {e} ({commands_refused} so far)"
+                            ));
+                        }
+                    }
+                }
+            }
+        } else {
+            while let Ok(Some(_)) = rate_cmd.take() {}
+            target = [0.0; 2];
+        }
+        // On sim time nothing can be judged fresh before the first /clock: the samples wait in
+        // the reader (the plant repeats /clock while it waits for a command).
+        let Some(now_ns) = clock.now_ns() else {
+            continue;
+        };
+        let max_age_ns = if clock.is_sim() {
+            period_ns / 2
+        } else {
+            match node.param_f64("max_gyro_age_s") {
+                s if s > 0.0 => (s * 1e9) as i64,
+                _ => i64::MAX,
+            }
+        };
+        loop {
+            let sample = match gyro.take() {
+                Ok(Some((imu, _))) => imu,
+                Ok(None) => break,
+                Err(e) => {
+                    node.warn(&format!("gyro: {e:?}"));
+                    break;
+                }
+            };
+            let stamp = sample.header.stamp.to_nanos();
+            let measured = axes::payload_rates(&sample);
+            guard.set_max_jump(node.param_f64("max_stamp_jump_s"));
+            guard.set_max_abs(node.param_f64("gyro_range_rad_s"));
+            // Judged against now as it was when the wait ended: a sample that arrived since is
+            // younger than that, not older.
+            if !freshness.admit(stamp, now_ns, max_age_ns) {
+                if freshness.stale.is_power_of_two() {
+                    node.warn(&format!(
+                        "gyro sample {:.1} ms old not acted on (history, or a late sample); {} so far",
+                        (now_ns - stamp) as f64 * 1e-6,
+                        freshness.stale
+                    ));
+                }
+                continue;
+            }
+            if let Verdict::Refuse(_) = guard.admit(&node, "gyro sample", stamp, &measured) {
+                continue;
+            }
+            // Real time always joins a running loop; lockstep does when its first fresh sample
+            // is not the simulation's first period.
+            let joined_running =
+                !clock.is_sim() || freshness.first_ns.is_some_and(|t| t > period_ns / 2);
+            let ramp = if joined_running {
+                start_ramp(
+                    stamp,
+                    freshness.first_ns.unwrap_or(stamp),
+                    node.param_f64("start_ramp_s"),
+                )
+            } else {
+                1.0
+            };
+            let now = Instant::now();
+            if updates > 0 {
+                let gap = now - last_gyro;
+                stats.largest_gyro_gap_ms = stats.largest_gyro_gap_ms.max(gap.as_secs_f64() * 1e3);
+                if gap > GAP_LISTED {
+                    stats.gyro_gaps.push(WallGap {
+                        ended_at_unix_s: wall_ns() as f64 * 1e-9,
+                        length_ms: gap.as_secs_f64() * 1e3,
+                    });
+                    if !stats_path.is_empty() {
+                        stats_writer.write(&stats_path, &stats);
+                    }
+                }
+            }
+            last_gyro = now;
+            if stale {
+                stale = false;
+                node.info("gyro back: loop closed again");
+            }
+            let torque: Vec<f64> = (0..2)
+                .map(|i| loops[i].update(ramp * (target[i] - measured[i])))
+                .collect();
+            if let Err(e) = effort.publish(Float64MultiArray::from_data(torque)) {
+                node.warn(&format!("effort publish failed: {e:?}"));
+            }
+            if updates == 0 {
+                // The moment the loop closes, for a person reading the log (and for tests that
+                // wait for it rather than for a guessed time).
+                node.info(LOOP_CLOSED);
+            }
+            updates += 1;
+        }
+        // On sim time the gyro pauses whenever the simulation does: no staleness by the wall clock.
+        if !stale
+            && updates > 0
+            && !node.use_sim_time()
+            && last_gyro.elapsed() > stale_timeout(&node)
+        {
+            stale = true;
+            node.warn(&format!(
+                "no gyro for {:.0} ms: effort set to zero until it returns",
+                last_gyro.elapsed().as_secs_f64() * 1e3
+            ));
+            let _ = effort.publish(Float64MultiArray::from_data(vec![0.0, 0.0]));
+        }
+    }
+    node.info(&format!(
+        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands; {} stale samples not acted on; largest gyro gap {:.1} ms",
+        guard.refused(),
+        freshness.stale,
+        stats.largest_gyro_gap_ms
+    ));
+    // A gap still open at the end is a gap too (a stream that never came back).
+    let open_gap = last_gyro.elapsed();
+    if updates > 0 && open_gap > GAP_LISTED {
+        stats.largest_gyro_gap_ms = stats.largest_gyro_gap_ms.max(open_gap.as_secs_f64() * 1e3);
+        stats.gyro_gaps.push(WallGap {
+            ended_at_unix_s: wall_ns() as f64 * 1e-9,
+            length_ms: open_gap.as_secs_f64() * 1e3,
+        });
+    }
+    if !stats_path.is_empty() {
+        stats.updates = updates;
+        stats.stale_samples = freshness.stale;
+        stats.refused_samples = guard.refused();
+        write_stats(&stats_path, &stats)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,326 @@
+//! The simulated gimbal's bookkeeping, without DDS: the disturbance samples on the plant grid,
+//! the commands it accepts, the watchdog of its input streams and the latency of the answers.
+//! `src/bin/gimbal_plant/` drives these from its subscriptions, in lockstep or in real time.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use eots_core::series::BodyAxis;
+use eots_msgs::sensor_msgs::Imu;
+use eots_msgs::std_msgs::Float64MultiArray;
+
+use crate::contract::axes;
+use crate::contract::reports::{Outage, Stream};
+
+/// Disturbance samples at the plant rate, by index, for both gimbal axes.
+#[derive(Debug, Clone)]
+pub struct BaseBuffer {
+    /// Index of `values.front()`.
+    first: u64,
+    values: VecDeque<[f64; 2]>,
+    rate_hz: f64,
+    drivers: [BodyAxis; 2],
+}
+
+impl BaseBuffer {
+    /// An empty buffer of samples at `rate_hz`, pan and tilt driven by the body axes `drivers`.
+    pub fn new(rate_hz: f64, drivers: [BodyAxis; 2]) -> Self {
+        BaseBuffer {
+            first: 0,
+            values: VecDeque::new(),
+            rate_hz,
+            drivers,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// The first sample held, [pan, tilt] rad/s.
+    pub fn front(&self) -> Option<[f64; 2]> {
+        self.values.front().copied()
+    }
+
+    /// The sample index a stamp stands for, if it lies on the plant grid.
+    fn index(&self, t_ns: i64) -> Option<u64> {
+        let x = t_ns as f64 * 1e-9 * self.rate_hz;
+        let n = x.round();
+        ((x - n).abs() < 1e-3 && n >= 0.0).then_some(n as u64)
+    }
+
+    /// Takes the next sample; refuses NaN, a stamp off the grid, and any gap or jump.
+    pub fn push(&mut self, imu: &Imu) -> Result<(), String> {
+        let v = axes::base_rates(imu, self.drivers);
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err("disturbance sample with NaN/Inf refused".into());
+        }
+        let t = imu.header.stamp.to_nanos();
+        let n = self.index(t).ok_or_else(|| {
+            format!(
+                "disturbance stamp {t} ns is not on the {} Hz plant grid",
+                self.rate_hz
+            )
+        })?;
+        let next = self.first + self.values.len() as u64;
+        if n != next {
+            return Err(format!(
+                "disturbance sample {n} arrived, {next} expected (gap or time jump)"
+            ));
+        }
+        self.values.push_back(v);
+        Ok(())
+    }
+
+    /// Samples `from..=to` of one axis, if all are here.
+    pub fn span(&self, axis: usize, from: u64, to: u64) -> Option<Vec<f64>> {
+        if from < self.first || to >= self.first + self.values.len() as u64 {
+            return None;
+        }
+        Some(
+            (from..=to)
+                .map(|n| self.values[(n - self.first) as usize][axis])
+                .collect(),
+        )
+    }
+
+    pub fn drop_before(&mut self, n: u64) {
+        while self.first < n && !self.values.is_empty() {
+            self.values.pop_front();
+            self.first += 1;
+        }
+    }
+}
+
+/// A command we accept: [pan, tilt], finite, within the configured torque limits. Anything
+/// else is refused so a stray publisher cannot drive the gimbal past its limits.
+pub fn check_command(cmd: &Float64MultiArray, limits: [f64; 2]) -> Result<[f64; 2], String> {
+    if cmd.data.len() != 2 {
+        return Err(format!(
+            "effort command has {} values, [pan, tilt] expected",
+            cmd.data.len()
+        ));
+    }
+    let c = [cmd.data[0], cmd.data[1]];
+    for i in 0..2 {
+        if !c[i].is_finite() || c[i].abs() > limits[i] * (1.0 + 1e-12) {
+            return Err(format!(
+                "effort {:?} N·m refused: outside ±{:?} N·m or not finite",
+                c, limits
+            ));
+        }
+    }
+    Ok(c)
+}
+
+/// What a [`StreamWatch`] saw change.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WatchChange {
+    /// The stream has been silent past the watchdog for `silent_ms`: an outage opens.
+    WentSilent { silent_ms: f64 },
+    /// The stream came back after `lasted_s`: the outage closes.
+    CameBack { lasted_s: f64 },
+}
+
+/// Watches one input stream for silence longer than the watchdog, and books its outages.
+#[derive(Debug, Clone)]
+pub struct StreamWatch {
+    stream: Stream,
+    last_at: Option<Instant>,
+    /// Index of the open outage in the list, while silent.
+    open: Option<usize>,
+}
+
+impl StreamWatch {
+    pub fn new(stream: Stream) -> Self {
+        StreamWatch {
+            stream,
+            last_at: None,
+            open: None,
+        }
+    }
+
+    pub fn stream(&self) -> Stream {
+        self.stream
+    }
+
+    /// The stream's last sample arrived at `at` (`None`: never).
+    pub fn heard(&mut self, at: Option<Instant>) {
+        self.last_at = at;
+    }
+
+    /// Whether an outage is open.
+    pub fn is_open(&self) -> bool {
+        self.open.is_some()
+    }
+
+    /// Whether the stream is silent at `now` (never heard counts as silent, without an
+    /// outage); an outage that opens or closes is booked in `outages`, stamped `now_unix_s`.
+    pub fn check(
+        &mut self,
+        now: Instant,
+        now_unix_s: f64,
+        timeout: Duration,
+        outages: &mut Vec<Outage>,
+    ) -> (bool, Option<WatchChange>) {
+        let Some(last) = self.last_at else {
+            return (true, None);
+        };
+        let silent_for = now.saturating_duration_since(last);
+        let silent = silent_for > timeout;
+        let change = match (silent, self.open) {
+            (true, None) => {
+                self.open = Some(outages.len());
+                let silent_ms = silent_for.as_secs_f64() * 1e3;
+                outages.push(Outage {
+                    stream: self.stream,
+                    at_unix_s: now_unix_s,
+                    silent_ms,
+                    lasted_s: None,
+                });
+                Some(WatchChange::WentSilent { silent_ms })
+            }
+            (false, Some(i)) => {
+                self.open = None;
+                let lasted_s = now_unix_s - outages[i].at_unix_s;
+                outages[i].lasted_s = Some(lasted_s);
+                Some(WatchChange::CameBack { lasted_s })
+            }
+            _ => None,
+        };
+        (silent, change)
+    }
+}
+
+/// The effort commands that arrived: the newest valid one is the command, and each arrival is
+/// matched in order with the gyro sample it answers, for the latency figures.
+#[derive(Debug, Clone, Default)]
+pub struct CommandInbox {
+    pub command: [f64; 2],
+    /// When the last valid command arrived.
+    pub last_at: Option<Instant>,
+    pub refused: u64,
+    /// When each gyro sample not yet answered was published.
+    pub sent: VecDeque<Instant>,
+    pub latencies_us: Vec<f64>,
+}
+
+impl CommandInbox {
+    /// Command `cmd` arrived at `now`; `Err` with the reason if it was refused.
+    pub fn arrived(
+        &mut self,
+        cmd: &Float64MultiArray,
+        now: Instant,
+        limits: [f64; 2],
+    ) -> Result<(), String> {
+        if let Some(sent) = self.sent.pop_front() {
+            self.latencies_us.push((now - sent).as_secs_f64() * 1e6);
+        }
+        match check_command(cmd, limits) {
+            Ok(c) => {
+                self.command = c;
+                self.last_at = Some(now);
+                Ok(())
+            }
+            Err(e) => {
+                self.refused += 1;
+                Err(e)
+            }
+        }
+    }
+}
+
+/// The `p` quantile (0..=1) of `sorted`, nearest rank; NaN when empty.
+pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim_time::header;
+    use eots_msgs::builtin_interfaces::Time;
+
+    #[test]
+    fn commands_outside_the_limits_or_shape_are_refused() {
+        let limits = [0.5, 0.5];
+        let cmd = |d: Vec<f64>| check_command(&Float64MultiArray::from_data(d), limits);
+        assert_eq!(cmd(vec![0.1, -0.5]), Ok([0.1, -0.5]));
+        assert!(cmd(vec![0.6, 0.0]).is_err());
+        assert!(cmd(vec![f64::NAN, 0.0]).is_err());
+        assert!(cmd(vec![0.1]).unwrap_err().contains("[pan, tilt]"));
+    }
+
+    #[test]
+    fn the_base_buffer_takes_samples_on_the_plant_grid_in_order() {
+        let mut b = BaseBuffer::new(10_000.0, [BodyAxis::Yaw, BodyAxis::Pitch]);
+        let imu =
+            |n: i64, z: f64| Imu::angular_rate_only(header(n * 100_000, "base_link"), [0.0, -z, z]);
+        for n in 0..4 {
+            b.push(&imu(n, n as f64)).unwrap();
+        }
+        assert_eq!(b.span(0, 1, 3), Some(vec![1.0, 2.0, 3.0]));
+        assert_eq!(b.span(1, 1, 3), Some(vec![-1.0, -2.0, -3.0]));
+        assert_eq!(b.span(0, 2, 4), None);
+        assert!(b.push(&imu(5, 0.0)).unwrap_err().contains("gap"));
+        let mut off_grid = imu(4, 0.0);
+        off_grid.header.stamp = Time::from_nanos(450_000).unwrap();
+        assert!(b.push(&off_grid).unwrap_err().contains("grid"));
+        assert!(b.push(&imu(4, f64::NAN)).unwrap_err().contains("NaN"));
+        b.drop_before(2);
+        assert_eq!(b.first, 2);
+        assert_eq!(b.span(0, 2, 3), Some(vec![2.0, 3.0]));
+    }
+
+    #[test]
+    fn an_outage_opens_past_the_watchdog_and_closes_when_the_stream_is_back() {
+        let t0 = Instant::now();
+        let ms = |n: u64| t0 + Duration::from_millis(n);
+        let timeout = Duration::from_millis(50);
+        let mut w = StreamWatch::new(Stream::EffortCommand);
+        let mut outages = Vec::new();
+        // Never heard: silent, but no outage (nothing was lost yet).
+        assert_eq!(w.check(ms(0), 100.0, timeout, &mut outages), (true, None));
+        w.heard(Some(ms(0)));
+        assert_eq!(
+            w.check(ms(40), 100.04, timeout, &mut outages),
+            (false, None)
+        );
+        let (silent, change) = w.check(ms(60), 100.06, timeout, &mut outages);
+        assert!(
+            silent
+                && matches!(change, Some(WatchChange::WentSilent { silent_ms }) if (silent_ms - 60.0).abs() < 1e-9)
+        );
+        assert_eq!(w.check(ms(70), 100.07, timeout, &mut outages).1, None);
+        w.heard(Some(ms(1000)));
+        let (silent, change) = w.check(ms(1001), 101.06, timeout, &mut outages);
+        assert!(
+            !silent
+                && matches!(change, Some(WatchChange::CameBack { lasted_s }) if (lasted_s - 1.0).abs() < 1e-9)
+        );
+        assert_eq!(outages.len(), 1);
+        assert_eq!(outages[0].stream, Stream::EffortCommand);
+        assert!(outages[0].lasted_s.is_some());
+    }
+
+    #[test]
+    fn answers_are_matched_in_order_and_refusals_counted() {
+        let t0 = Instant::now();
+        let mut inbox = CommandInbox::default();
+        inbox.sent.push_back(t0);
+        let ok = Float64MultiArray::from_data(vec![0.1, 0.2]);
+        inbox
+            .arrived(&ok, t0 + Duration::from_micros(300), [0.5; 2])
+            .unwrap();
+        assert_eq!(inbox.command, [0.1, 0.2]);
+        assert!((inbox.latencies_us[0] - 300.0).abs() < 1e-6);
+        let bad = Float64MultiArray::from_data(vec![9.0, 0.0]);
+        assert!(inbox.arrived(&bad, t0, [0.5; 2]).is_err());
+        assert_eq!((inbox.refused, inbox.command), (1, [0.1, 0.2]));
+        assert_eq!(quantile(&[1.0, 2.0, 3.0], 0.5), 2.0);
+        assert!(quantile(&[], 0.5).is_nan());
+    }
+}
