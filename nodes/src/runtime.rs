@@ -493,11 +493,9 @@ impl BackgroundStats {
 
 /// The most memory this process has held resident so far, KiB (`getrusage`'s `ru_maxrss`).
 pub fn peak_rss_kib() -> Option<u64> {
-    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
-    // SAFETY: getrusage fills the struct it is given; RUSAGE_SELF is always valid.
-    let ok = unsafe { libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) } == 0;
-    // SAFETY: initialised by getrusage on success (and zeroed before).
-    ok.then(|| unsafe { usage.assume_init() }.ru_maxrss.max(0) as u64)
+    use nix::sys::resource::{UsageWho, getrusage};
+    let usage = getrusage(UsageWho::RUSAGE_SELF).ok()?;
+    Some(usage.max_rss().max(0) as u64)
 }
 
 /// Run a node's main function: any error is one line on stderr and exit code 2.

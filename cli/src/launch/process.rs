@@ -1,5 +1,7 @@
 //! The node processes: spawning one with its parameters and logs, and stopping them.
 
+use nix::sys::signal::Signal::{self, SIGINT, SIGKILL};
+use nix::unistd::Pid;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -65,20 +67,19 @@ pub(super) fn spawn(
 ) -> Result<()> {
     use std::os::unix::process::CommandExt;
     let bin = node_bin(bin_dir, &p.entry.executable)?;
-    let launcher = std::process::id() as libc::pid_t;
+    let launcher = Pid::from_raw(std::process::id() as i32);
     let mut command = Command::new(&bin);
-    // SAFETY: runs in the forked child before exec and only makes async-signal-safe calls.
+    // SAFETY: runs in the forked child before exec and only makes async-signal-safe calls
+    // (prctl, getppid), allocating nothing: another thread may have held the allocator at the
+    // fork.
     unsafe {
         command.pre_exec(move || {
             // A launcher that dies (SIGKILL, a crash) takes its nodes with it: each gets SIGTERM
             // and finishes its files, instead of running on as an orphan.
-            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                return Err(std::io::Error::last_os_error());
-            }
+            nix::sys::prctl::set_pdeathsig(Signal::SIGTERM)?;
             // The launcher may have died between fork and prctl: then nobody would signal us.
-            // (No allocation here: another thread may have held the allocator at the fork.)
-            if libc::getppid() != launcher {
-                return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+            if nix::unistd::getppid() != launcher {
+                return Err(nix::errno::Errno::ESRCH.into());
             }
             Ok(())
         });
@@ -151,15 +152,12 @@ pub(super) fn spawn(
     Ok(())
 }
 
-pub(super) fn signal(child: &Child, sig: i32) {
-    // SAFETY: kill(2) on a pid we spawned and have not reaped yet, so it is still ours.
-    unsafe {
-        libc::kill(child.id() as libc::pid_t, sig);
-    }
+pub(super) fn signal(child: &Child, sig: Signal) {
+    // A pid we spawned and have not reaped yet, so it is still ours.
+    let _ = nix::sys::signal::kill(Pid::from_raw(child.id() as i32), sig);
 }
 
 use super::config::NodeEntry;
-use libc::{SIGINT, SIGKILL};
 
 /// Ask the named nodes to stop (SIGINT), wait up to `timeout`, then kill what is left.
 pub(super) fn stop(procs: &mut [Proc], names: &[&str], timeout: Duration) {

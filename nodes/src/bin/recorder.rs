@@ -239,8 +239,12 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     // A file-size limit must fail the write (and seal the bag), not kill the process.
-    // SAFETY: ignoring a signal has no preconditions.
-    unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
+    // (Any handler does: the write then fails with EFBIG. signal-hook's is safe code.)
+    signal_hook::flag::register(
+        signal_hook::consts::SIGXFSZ,
+        Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    )
+    .map_err(|e| NodeError(format!("cannot handle SIGXFSZ: {e}")))?;
     let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
     let path = node.param_string("path");
     let mut wanted = node.param_strings("topics");
