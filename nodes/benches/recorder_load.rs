@@ -9,7 +9,7 @@
 //! loopback-only network namespace (`tests/isolated`, or `tests/run`'s own).
 //!
 //! ```sh
-//! EOTS_IN_NETNS=1 tests/isolated cargo bench --profile dev -p eots-nodes --bench recorder_load
+//! EOTS_LOAD_TEST_S=60 tests/isolated env EOTS_IN_NETNS=1 cargo bench --profile dev --workspace --bench recorder_load
 //! ```
 
 #[path = "../tests/it/common/mod.rs"]

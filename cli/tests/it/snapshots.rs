@@ -41,10 +41,25 @@ fn differences(path: &str, want: &Value, got: &Value, out: &mut Vec<String>) {
     out.truncate(10);
 }
 
+/// `v` with the workspace's absolute path written as `{workspace}`: where the checkout lives is
+/// not part of the behaviour.
+fn without_workspace_path(v: &mut Value) {
+    let root = workspace_root().display().to_string();
+    match v {
+        Value::String(s) => *s = s.replace(&root, "{workspace}"),
+        Value::Array(a) => a.iter_mut().for_each(without_workspace_path),
+        Value::Object(o) => o.values_mut().for_each(without_workspace_path),
+        _ => {}
+    }
+}
+
 /// `got` equals the stored snapshot `name` exactly (floats compared as written: shortest
 /// round-trip form, so bit for bit), or the snapshot is rewritten under
 /// `EOTS_UPDATE_SNAPSHOTS=1`.
 fn assert_snapshot(name: &str, got: &Value) {
+    let mut got = got.clone();
+    without_workspace_path(&mut got);
+    let got = &got;
     let path = snapshot_dir().join(format!("{name}.json"));
     let text = serde_json::to_string_pretty(got).unwrap() + "\n";
     if std::env::var("EOTS_UPDATE_SNAPSHOTS").as_deref() == Ok("1") {
