@@ -260,19 +260,17 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         }
     }
     node.info(&format!("published {n} samples"));
-    linger(node, out);
+    linger(node);
     Ok(())
 }
 
 /// Give reliable readers time to take the last samples before the writer goes away.
-/// After the last sample: stay until every reliable reader has acknowledged all of it (a
-/// recorder must get the end of a replay), at most 2 s, or until stopped.
-fn linger(node: &RosNode, out: &Publisher<Imu>) {
+/// After the last sample: stay 2 s (or until stopped), so that readers, reliable or not, get
+/// the end of the stream before the writer goes away.
+fn linger(node: &RosNode) {
     let until = Instant::now() + Duration::from_millis(2000);
     while node.running() && Instant::now() < until {
-        if out.wait_for_all_acked(Duration::from_millis(20)) {
-            return;
-        }
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 
@@ -416,7 +414,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         q(0.99),
         q(1.0)
     ));
-    linger(node, out);
+    linger(node);
     Ok(())
 }
 

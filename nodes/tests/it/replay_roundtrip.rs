@@ -109,7 +109,7 @@ fn replay_and_record(bag: &Path, bag_topic: &str, factor: f64, out: &Path) -> u6
         .env("ROS_DOMAIN_ID", DOMAIN)
         .status()
         .unwrap();
-    // The source exits once the recorder acknowledged every sample: nothing is in flight.
+    // The source stays 2 s after its last sample: the recorder has everything when it exits.
     assert!(status.success(), "replay of {} failed", bag.display());
     let ok = Command::new("kill")
         .args(["-INT", &recorder.0.id().to_string()])
