@@ -8,7 +8,7 @@
    attribute or entity, and every substitution in it is one we can evaluate: `$(var NAME)` of
    an `<arg>` declared before it, or `$(dirname)`.
 2. Every `<node>` is `pkg="eots_nodes"` and its `exec` is an executable we build
-   (`nodes/src/bin/*.rs`), present beside `$EOTS_BIN`.
+   (`nodes/src/bin/*.rs` and `nodes/src/bin/*/main.rs`), present beside `$EOTS_BIN`.
 3. Every `<param name>` is a parameter that node declares: the first column of the
    `Parameters` section of `NODE --help`.
 4. It is the twin of `launch_configs/NAME_launch.yaml`: its nodes and parameters, with every
@@ -230,7 +230,9 @@ def read_launch_xml(path):
 
 
 def built_executables():
-    return sorted(p.stem for p in (ROOT / "nodes" / "src" / "bin").glob("*.rs"))
+    bins = ROOT / "nodes" / "src" / "bin"
+    # A binary is `src/bin/NAME.rs` or, split in modules, `src/bin/NAME/main.rs` (cargo's rule).
+    return sorted([p.stem for p in bins.glob("*.rs")] + [p.parent.name for p in bins.glob("*/main.rs")])
 
 
 _DECLARED = {}
