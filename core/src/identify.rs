@@ -108,7 +108,7 @@ fn friction_least_squares(
     for r in sines {
         let dt = 1.0 / r.sample_rate_hz;
         let w = &r.rate_rad_s;
-        let peak = w.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let peak = crate::stats::peak_abs(w);
         for i in 1..w.len().saturating_sub(1) {
             if w[i].abs() < 0.1 * peak {
                 continue;

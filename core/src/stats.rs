@@ -44,7 +44,7 @@ pub fn signal_stats(x: &[f64]) -> SignalStats {
     m2 /= n;
     m4 /= n;
     let rms = rms(x);
-    let peak = x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let peak = peak_abs(x);
     SignalStats {
         mean,
         rms,

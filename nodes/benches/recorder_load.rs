@@ -24,7 +24,6 @@ use eots_msgs::decode_cdr;
 use eots_msgs::eots_msgs::LosError;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::{Float64MultiArray, Header};
-use ros2_client::Publisher;
 
 const RATE_HZ: u64 = 1000;
 const T0_NS: i64 = 1_000_000_000;
@@ -41,17 +40,6 @@ fn rss_kib(pid: u32) -> Option<u64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
     line.split_whitespace().nth(1)?.parse().ok()
-}
-
-fn wait_matched<M: serde::Serialize>(node: &ros2_client::Node, p: &Publisher<M>, what: &str) {
-    let until = Instant::now() + Duration::from_secs(30);
-    while p.get_subscription_count(node) == 0 {
-        assert!(
-            Instant::now() < until,
-            "the recorder never subscribed {what}"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 fn interrupt(child: &Child) {
@@ -130,10 +118,10 @@ fn recorder_keeps_every_message_of_four_1khz_topics() {
         .spawn()
         .unwrap();
     let mut recorder = common::KillOnDrop(recorder);
-    wait_matched(&node, &gyro, "/gimbal/gyro");
-    wait_matched(&node, &joints, "/gimbal/joint_states");
-    wait_matched(&node, &effort, "/gimbal/effort_command");
-    wait_matched(&node, &los, "/gimbal/los_error");
+    common::wait_for_subscriber(&node, &gyro, "/gimbal/gyro");
+    common::wait_for_subscriber(&node, &joints, "/gimbal/joint_states");
+    common::wait_for_subscriber(&node, &effort, "/gimbal/effort_command");
+    common::wait_for_subscriber(&node, &los, "/gimbal/los_error");
 
     // 1 kHz on absolute deadlines; every message carries its sequence number.
     let n = duration_s * RATE_HZ;
