@@ -33,7 +33,7 @@ use eots_nodes::sim_time::wall_ns;
 use eots_nodes::wait::Waiter;
 use ros2_client::dds::rustdds::DomainParticipant;
 use ros2_client::ros2::QosPolicies;
-use ros2_client::{Gid, MessageInfo, ParameterValue};
+use ros2_client::{Gid, MessageInfo, ParameterValue, QosProfile};
 
 const NAME: &str = "recorder";
 
@@ -168,21 +168,31 @@ fn offered_from_discovery(q: &QosPolicies) -> OfferedQos {
     }
 }
 
-/// `fallback`: what the suite's publisher of the topic offers (rclcpp's default for a topic
-/// that is not the suite's).
+/// How many samples of a topic the recorder's reader holds between two drains.
+const READER_DEPTH: usize = 10_000;
+
+/// A topic to record and how.
+struct Recorded<'a> {
+    name: &'a str,
+    /// The subscription's QoS.
+    reader: QosProfile,
+    /// What the suite's publisher of the topic offers (rclcpp's default for a topic that is not
+    /// the suite's), for the bag when no publisher was discovered.
+    fallback: OfferedQos,
+}
+
 fn recorder_for<M: RosMessage + 'static>(
     node: &mut RosNode,
     waiter: &mut Waiter,
-    name: &str,
-    fallback: OfferedQos,
+    rec: &Recorded,
 ) -> Result<Drain, NodeError> {
-    let mut sub = node.subscription::<M>(name, M::TYPE_NAME, topics::reliable_reader(10_000))?;
+    let mut sub = node.subscription::<M>(rec.name, M::TYPE_NAME, rec.reader.clone())?;
     waiter.watch(&mut sub)?;
-    let resolved = node.resolve(name);
+    let resolved = node.resolve(rec.name);
     let offer = OfferLookup {
         participant: node.domain_participant(),
         dds_topic: format!("rt{resolved}"),
-        fallback,
+        fallback: rec.fallback,
     };
     // The channel is made at the first sample, once its publisher has been discovered.
     let mut id: Option<TopicId> = None;
@@ -304,31 +314,33 @@ fn run() -> Result<(), NodeError> {
                 (entry.clone(), t)
             }
         };
-        // What the suite's publisher offers on this time base, for a topic whose publisher the
-        // recorder never sees; rclcpp's default publisher QoS for any other topic.
-        let fallback = suite_topic_of(&node, &name)
+        // What the suite's publisher offers on this time base: the reader asks for all of it,
+        // and the bag names it for a topic whose publisher the recorder never sees. Any other
+        // topic: a volatile reader, and rclcpp's default publisher QoS.
+        let offered = suite_topic_of(&node, &name)
             .filter(|t| t.type_name == type_name)
-            .map_or(OfferedQos::default(), |t| {
-                topics::bag_qos(&(t.offered)(node.use_sim_time()))
-            });
+            .map(|t| (t.offered)(node.use_sim_time()));
+        let (fallback, reader) = match &offered {
+            Some(q) => (topics::bag_qos(q), topics::reader_of(q, READER_DEPTH)),
+            None => (OfferedQos::default(), topics::reliable_reader(READER_DEPTH)),
+        };
+        let rec = Recorded {
+            name: &name,
+            reader,
+            fallback,
+        };
         let drain = match type_name.as_str() {
-            Imu::TYPE_NAME => recorder_for::<Imu>(&mut node, &mut waiter, &name, fallback)?,
-            JointState::TYPE_NAME => {
-                recorder_for::<JointState>(&mut node, &mut waiter, &name, fallback)?
-            }
+            Imu::TYPE_NAME => recorder_for::<Imu>(&mut node, &mut waiter, &rec)?,
+            JointState::TYPE_NAME => recorder_for::<JointState>(&mut node, &mut waiter, &rec)?,
             Float64MultiArray::TYPE_NAME => {
-                recorder_for::<Float64MultiArray>(&mut node, &mut waiter, &name, fallback)?
+                recorder_for::<Float64MultiArray>(&mut node, &mut waiter, &rec)?
             }
-            LosError::TYPE_NAME => {
-                recorder_for::<LosError>(&mut node, &mut waiter, &name, fallback)?
-            }
+            LosError::TYPE_NAME => recorder_for::<LosError>(&mut node, &mut waiter, &rec)?,
             LosStatistics::TYPE_NAME => {
-                recorder_for::<LosStatistics>(&mut node, &mut waiter, &name, fallback)?
+                recorder_for::<LosStatistics>(&mut node, &mut waiter, &rec)?
             }
-            PsdFrame::TYPE_NAME => {
-                recorder_for::<PsdFrame>(&mut node, &mut waiter, &name, fallback)?
-            }
-            Clock::TYPE_NAME => recorder_for::<Clock>(&mut node, &mut waiter, &name, fallback)?,
+            PsdFrame::TYPE_NAME => recorder_for::<PsdFrame>(&mut node, &mut waiter, &rec)?,
+            Clock::TYPE_NAME => recorder_for::<Clock>(&mut node, &mut waiter, &rec)?,
             other => {
                 return Err(NodeError(format!(
                     "topic {name}: type {other} cannot be recorded (known: {})",

@@ -58,7 +58,7 @@ pub const SUITE: [SuiteTopic; 8] = [
     SuiteTopic {
         name: JOINT_STATES,
         type_name: JointState::TYPE_NAME,
-        offered: |_| state_stream(),
+        offered: state_stream,
     },
     SuiteTopic {
         name: EFFORT,
@@ -173,15 +173,16 @@ fn loop_stream_durability(on_sim_time: bool) -> (Durability, usize) {
     }
 }
 
-/// The plant's other 1 kHz output (`joint_states`): reliable, volatile (state, not a command),
-/// and as deep as the loop streams, so a recorder loses none of it.
-pub fn state_stream() -> QosProfile {
+/// The plant's other 1 kHz output (`joint_states`): reliable, as deep as the loop streams, so a
+/// recorder loses none of it, and durable by the same time base: a lockstep bag holds every
+/// period from the first, however late its recorder matched the plant (a volatile writer sends
+/// a late reader a GAP for what it wrote before the match).
+pub fn state_stream(on_sim_time: bool) -> QosProfile {
+    let (durability, depth) = loop_stream_durability(on_sim_time);
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast {
-            depth: HISTORY_DEPTH,
-        })
+        .durability(durability)
+        .history(History::KeepLast { depth })
 }
 
 /// Everything else we publish: reliable, volatile, keep last 100 (rclpy's default subscriber
@@ -208,6 +209,14 @@ pub fn reliable_reader(depth: usize) -> QosProfile {
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::Volatile)
         .history(History::KeepLast { depth })
+}
+
+/// A reader that takes everything a publisher offering `offered` keeps, as rosbag2's recorder
+/// subscribes: reliable, and durable where the publisher is (a transient-local writer hands its
+/// history only to a transient-local reader; a transient-local reader would not match a
+/// volatile writer).
+pub fn reader_of(offered: &QosProfile, depth: usize) -> QosProfile {
+    reliable_reader(depth).durability(offered.durability)
 }
 
 /// The reader side of [`loop_stream`]: the same durability (a transient-local reader would not
