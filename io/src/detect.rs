@@ -35,6 +35,19 @@ pub fn detect_format(path: &Path) -> Result<InputFormat, ReadError> {
     fs::File::open(path)
         .and_then(|file| file.take(16).read_to_end(&mut head))
         .map_err(|err| io_error(path, err))?;
+    by_magic(path, &head)
+}
+
+/// The format of one file's bytes in memory, `name` standing for its path.
+pub(crate) fn detect_bytes(name: &Path, bytes: &[u8]) -> Result<InputFormat, ReadError> {
+    if bytes.is_empty() {
+        return Err(ReadError::new(name, ReadErrorKind::Empty));
+    }
+    by_magic(name, bytes)
+}
+
+/// Known by the magic at the start of `head`; a text file by its `.csv` extension.
+fn by_magic(path: &Path, head: &[u8]) -> Result<InputFormat, ReadError> {
     if head.starts_with(MCAP_MAGIC) {
         Ok(InputFormat::Mcap)
     } else if head.starts_with(SQLITE_MAGIC) {

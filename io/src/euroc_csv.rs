@@ -7,7 +7,7 @@
 //! last number could be cut short and still parse.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
 use eots_core::series::RateSeries;
@@ -22,8 +22,18 @@ const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
 pub(crate) fn read(path: &Path, progress: &mut Progress) -> Result<ReadSeries, ReadError> {
     let file = File::open(path).map_err(|err| io_error(path, err))?;
     let file_len = file.metadata().map_err(|err| io_error(path, err))?.len();
+    read_from(path, file, file_len, progress)
+}
+
+/// Reads the CSV text from `source` (`file_len` bytes), `path` naming it in errors.
+pub(crate) fn read_from(
+    path: &Path,
+    source: impl Read,
+    file_len: u64,
+    progress: &mut Progress,
+) -> Result<ReadSeries, ReadError> {
     progress.set_total(file_len);
-    let mut reader = BufReader::with_capacity(1 << 16, file);
+    let mut reader = BufReader::with_capacity(1 << 16, source);
     // ~65 bytes per EuRoC row with accelerometer; a rough guess only sizes the allocation.
     let mut series = RateSeries::with_capacity(usize::try_from(file_len / 48).unwrap_or(0));
     let mut line = Vec::new();

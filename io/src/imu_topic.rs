@@ -1,7 +1,7 @@
 //! The layer above the storage readers: which Imu topic to read, decoding its messages and
 //! choosing the time stamps. Shared by MCAP and sqlite3 storage, single files and bags.
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use eots_core::series::RateSeries;
@@ -9,11 +9,8 @@ use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::{CdrError, decode_cdr};
 
 use crate::progress::Progress;
-use crate::storage::{CDR, TopicDesc, check_format, log_time_ns};
-use crate::{
-    ReadError, ReadErrorKind, ReadOptions, ReadSeries, StampSource, StorageFile, StorageKind,
-    mcap_storage, sqlite_storage,
-};
+use crate::storage::{CDR, StorageReader, TopicDesc, check_format};
+use crate::{ReadError, ReadErrorKind, ReadOptions, ReadSeries, StampSource};
 
 /// Picks the topic to read: the one asked for, which must be an Imu topic in CDR, or else the
 /// only Imu topic there is.
@@ -190,21 +187,19 @@ impl ImuSamples {
 /// every Imu topic is collected while streaming and the choice is made at the end.
 pub(crate) fn read_bag(
     bag_path: &Path,
-    files: &[StorageFile],
+    files: &mut [Box<dyn StorageReader + '_>],
     opts: &ReadOptions,
     progress: &mut Progress,
 ) -> Result<ReadSeries, ReadError> {
-    let mut listed = Some(Vec::new());
-    for file in files {
-        let topics = match file.kind {
-            StorageKind::Mcap => mcap_storage::summary_topics(&file.path),
-            StorageKind::Sqlite3 => Some(sqlite_storage::topics(&file.path)?),
-        };
-        match (topics, listed.as_mut()) {
-            (Some(topics), Some(all)) => all.extend(topics),
-            _ => listed = None,
-        }
+    let mut declared = Vec::with_capacity(files.len());
+    for file in files.iter_mut() {
+        declared.push(file.declared_topics()?);
     }
+    let listed: Option<Vec<TopicDesc>> = declared
+        .iter()
+        .cloned()
+        .collect::<Option<Vec<_>>>()
+        .map(|all| all.into_iter().flatten().collect());
     let wanted = opts.topic.as_deref();
     let chosen = match &listed {
         Some(topics) => Some(
@@ -215,100 +210,55 @@ pub(crate) fn read_bag(
         ),
         None => None,
     };
-
-    let total: u64 = files
-        .iter()
-        .map(|f| std::fs::metadata(&f.path).map_or(0, |m| m.len()))
-        .sum();
-    progress.set_total(total);
+    // The name was chosen from every file; one of them may declare it with another type (a
+    // split bag recorded across a change).
+    if let Some(name) = &chosen {
+        for (file, topics) in files.iter().zip(&declared) {
+            if let Some(other) = topics
+                .iter()
+                .flatten()
+                .find(|t| &t.name == name && !t.type_name.is_empty() && !t.is_imu())
+            {
+                return Err(ReadError::new(file.name(), wrong_type(other)));
+            }
+        }
+    }
+    progress.set_total(files.iter().map(|f| f.len_bytes()).sum());
 
     // With the topic known there is one accumulator; otherwise one per Imu topic met.
     let keep = opts.keep_messages;
     let mut chosen_samples = chosen.as_deref().map(|t| ImuSamples::new(t, keep));
     let mut candidates: BTreeMap<String, ImuSamples> = BTreeMap::new();
     let mut seen: Vec<TopicDesc> = Vec::new();
-    for file in files {
-        match file.kind {
-            StorageKind::Mcap => {
-                let mut seen_channels = HashSet::new();
-                mcap_storage::stream(&file.path, progress, &mut |channel, log_time, data| {
-                    if seen_channels.insert(channel.id) {
-                        seen.push(mcap_storage::topic_desc(channel));
+    for file in files.iter_mut() {
+        let read_it = |t: &TopicDesc| match chosen.as_deref() {
+            Some(name) => t.name == name,
+            None => t.is_imu(),
+        };
+        let met = file.read_messages(
+            &read_it,
+            progress,
+            &mut |topic, t, data| match chosen_samples.as_mut() {
+                Some(acc) => {
+                    check_format(topic)?;
+                    if !topic.type_name.is_empty() && !topic.is_imu() {
+                        return Err(wrong_type(topic));
                     }
-                    let topic = channel.topic.as_str();
-                    let not_cdr = || ReadErrorKind::UnsupportedSerialization {
-                        topic: topic.to_string(),
-                        format: channel.message_encoding.clone(),
-                    };
-                    match chosen_samples.as_mut() {
-                        Some(acc) if acc.topic == topic => {
-                            if channel.message_encoding != CDR {
-                                return Err(not_cdr());
-                            }
-                            // The name was chosen from every file; in this one it may carry
-                            // another type (a split bag recorded across a change).
-                            let type_name = mcap_storage::schema_name(channel);
-                            if !type_name.is_empty() && type_name != Imu::TYPE_NAME {
-                                return Err(ReadErrorKind::WrongType {
-                                    topic: topic.to_string(),
-                                    type_name: type_name.to_string(),
-                                });
-                            }
-                            let t = log_time_ns(topic, acc.len(), log_time)?;
-                            acc.push(t, data)
-                        }
-                        Some(_) => Ok(()),
-                        None if mcap_storage::schema_name(channel) != Imu::TYPE_NAME => Ok(()),
-                        None => {
-                            if !candidates.contains_key(topic) {
-                                candidates.insert(topic.to_string(), ImuSamples::new(topic, keep));
-                            }
-                            if let Some(acc) = candidates.get_mut(topic) {
-                                if channel.message_encoding != CDR {
-                                    acc.keep_error(not_cdr());
-                                }
-                                match log_time_ns(topic, acc.len(), log_time) {
-                                    Ok(t) => acc.push_or_keep_error(t, data),
-                                    Err(err) => acc.keep_error(err),
-                                }
-                            }
-                            Ok(())
-                        }
-                    }
-                })?;
-            }
-            StorageKind::Sqlite3 => {
-                let topics = sqlite_storage::topics(&file.path)?;
-                seen.extend(topics.iter().cloned());
-                // `stream` reads every row of a name; a name listed twice is read once.
-                let mut done = HashSet::new();
-                for topic in &topics {
-                    if !done.insert(topic.name.as_str()) {
-                        continue;
-                    }
-                    let acc = match chosen_samples.as_mut() {
-                        Some(_) if !topic.is_imu() && chosen.as_deref() == Some(&topic.name) => {
-                            return Err(ReadError::new(
-                                &file.path,
-                                ReadErrorKind::WrongType {
-                                    topic: topic.name.clone(),
-                                    type_name: topic.type_name.clone(),
-                                },
-                            ));
-                        }
-                        Some(acc) if acc.topic == topic.name => acc,
-                        Some(_) => continue,
-                        None if !topic.is_imu() => continue,
-                        None => candidates
-                            .entry(topic.name.clone())
-                            .or_insert_with(|| ImuSamples::new(&topic.name, keep)),
-                    };
-                    sqlite_storage::stream(&file.path, &topic.name, progress, &mut |t, data| {
-                        acc.push(t, data)
-                    })?;
+                    acc.push(t, data)
                 }
-            }
-        }
+                None => {
+                    let acc = candidates
+                        .entry(topic.name.clone())
+                        .or_insert_with(|| ImuSamples::new(&topic.name, keep));
+                    if let Err(err) = check_format(topic) {
+                        acc.keep_error(err);
+                    }
+                    acc.push_or_keep_error(t, data);
+                    Ok(())
+                }
+            },
+        )?;
+        seen.extend(met);
         progress.next_file();
     }
 
@@ -326,4 +276,11 @@ pub(crate) fn read_bag(
     };
     acc.into_series(opts.stamp)
         .map_err(|kind| ReadError::new(bag_path, kind))
+}
+
+fn wrong_type(topic: &TopicDesc) -> ReadErrorKind {
+    ReadErrorKind::WrongType {
+        topic: topic.name.clone(),
+        type_name: topic.type_name.clone(),
+    }
 }

@@ -60,6 +60,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use eots_core::series::RateSeries;
+use storage::StorageBytes;
 
 pub use bag_resume::earlier_files;
 pub use bag_writer::{
@@ -218,20 +219,55 @@ pub fn read_flight_log(
     let read = match format {
         InputFormat::Mcap | InputFormat::Sqlite3 | InputFormat::Rosbag2Dir => {
             let files = storage_files(path, format)?;
-            imu_topic::read_bag(path, &files, opts, &mut progress)?
+            let mut opened = files
+                .iter()
+                .map(|f| storage::open_storage(f.kind, StorageBytes::File(&f.path)))
+                .collect::<Result<Vec<_>, _>>()?;
+            imu_topic::read_bag(path, &mut opened, opts, &mut progress)?
         }
         InputFormat::EurocCsv => euroc_csv::read(path, &mut progress)?,
         InputFormat::Ulog => ulog::read(path, opts.ulog_topic, &mut progress)?,
     };
     progress.finish();
-    Ok(FlightLog {
-        path: path.to_path_buf(),
-        format,
-        source: read.source,
-        series: read.series,
-        notes: read.notes,
-        messages: read.messages,
-    })
+    Ok(FlightLog::new(path, format, read))
+}
+
+/// [`read_flight_log`] of one file's bytes in memory (an MCAP or rosbag2 sqlite3 file, a PX4
+/// ULog, or, for a `name` ending in `.csv`, EuRoC CSV): the same readers, no file system.
+/// `name` is what errors and the result call the input.
+pub fn read_flight_log_bytes(
+    name: &Path,
+    bytes: &[u8],
+    opts: &ReadOptions,
+) -> Result<FlightLog, ReadError> {
+    let format = detect::detect_bytes(name, bytes)?;
+    let mut quiet = |_: u64, _: u64| {};
+    let mut progress = progress::Progress::new(&mut quiet);
+    let read = match format {
+        InputFormat::Mcap | InputFormat::Sqlite3 => {
+            let mut opened = vec![storage::open_storage(
+                storage_kind(format),
+                StorageBytes::Memory { name, data: bytes },
+            )?];
+            imu_topic::read_bag(name, &mut opened, opts, &mut progress)?
+        }
+        InputFormat::EurocCsv => {
+            euroc_csv::read_from(name, bytes, bytes.len() as u64, &mut progress)?
+        }
+        InputFormat::Ulog => {
+            // The ULog parser's stream owns its source: a copy of the bytes.
+            let source = std::io::Cursor::new(bytes.to_vec());
+            ulog::read_from(
+                name,
+                source,
+                bytes.len() as u64,
+                opts.ulog_topic,
+                &mut progress,
+            )?
+        }
+        InputFormat::Rosbag2Dir => unreachable!("bytes are one file"),
+    };
+    Ok(FlightLog::new(name, format, read))
 }
 
 /// Lists the topics of an MCAP file, a rosbag2 `.db3` file or a rosbag2 bag directory, reading
@@ -242,32 +278,89 @@ pub fn bag_info(path: &Path) -> Result<BagInfo, ReadError> {
         return Err(ReadError::new(path, ReadErrorKind::NotABag { format }));
     }
     let files = storage_files(path, format)?;
-    let mut info = BagInfo {
-        path: path.to_path_buf(),
+    let mut parts = Vec::with_capacity(files.len());
+    for f in &files {
+        parts.push(storage::open_storage(f.kind, StorageBytes::File(&f.path))?.info()?);
+    }
+    Ok(BagInfo::of_parts(
+        path,
         format,
-        files: files.iter().map(|f| f.path.clone()).collect(),
-        topics: Vec::new(),
-        message_count: 0,
-        start_ns: None,
-        end_ns: None,
-    };
-    for file in &files {
-        let part = match file.kind {
-            StorageKind::Mcap => mcap_storage::info(&file.path)?,
-            StorageKind::Sqlite3 => sqlite_storage::info(&file.path)?,
-        };
-        info.message_count += part.message_count;
-        info.start_ns = min_opt(info.start_ns, part.start_ns);
-        info.end_ns = max_opt(info.end_ns, part.end_ns);
-        for topic in part.topics {
-            match info.topics.iter_mut().find(|t| t.name == topic.name) {
-                Some(known) => known.message_count += topic.message_count,
-                None => info.topics.push(topic),
-            }
+        files.iter().map(|f| f.path.clone()).collect(),
+        parts,
+    ))
+}
+
+/// [`bag_info`] of one MCAP or rosbag2 sqlite3 file's bytes in memory.
+pub fn bag_info_bytes(name: &Path, bytes: &[u8]) -> Result<BagInfo, ReadError> {
+    let format = detect::detect_bytes(name, bytes)?;
+    if matches!(format, InputFormat::EurocCsv | InputFormat::Ulog) {
+        return Err(ReadError::new(name, ReadErrorKind::NotABag { format }));
+    }
+    let part = storage::open_storage(
+        storage_kind(format),
+        StorageBytes::Memory { name, data: bytes },
+    )?
+    .info()?;
+    Ok(BagInfo::of_parts(
+        name,
+        format,
+        vec![name.to_path_buf()],
+        vec![part],
+    ))
+}
+
+impl FlightLog {
+    fn new(path: &Path, format: InputFormat, read: ReadSeries) -> Self {
+        FlightLog {
+            path: path.to_path_buf(),
+            format,
+            source: read.source,
+            series: read.series,
+            notes: read.notes,
+            messages: read.messages,
         }
     }
-    info.topics.sort_by(|a, b| a.name.cmp(&b.name));
-    Ok(info)
+}
+
+impl BagInfo {
+    /// The bag's listing from what each of its storage files holds.
+    fn of_parts(
+        path: &Path,
+        format: InputFormat,
+        files: Vec<PathBuf>,
+        parts: Vec<storage::StorageInfo>,
+    ) -> Self {
+        let mut info = BagInfo {
+            path: path.to_path_buf(),
+            format,
+            files,
+            topics: Vec::new(),
+            message_count: 0,
+            start_ns: None,
+            end_ns: None,
+        };
+        for part in parts {
+            info.message_count += part.message_count;
+            info.start_ns = min_opt(info.start_ns, part.start_ns);
+            info.end_ns = max_opt(info.end_ns, part.end_ns);
+            for topic in part.topics {
+                match info.topics.iter_mut().find(|t| t.name == topic.name) {
+                    Some(known) => known.message_count += topic.message_count,
+                    None => info.topics.push(topic),
+                }
+            }
+        }
+        info.topics.sort_by(|a, b| a.name.cmp(&b.name));
+        info
+    }
+}
+
+/// The storage plugin of a single-file format.
+fn storage_kind(format: InputFormat) -> StorageKind {
+    match format {
+        InputFormat::Sqlite3 => StorageKind::Sqlite3,
+        _ => StorageKind::Mcap,
+    }
 }
 
 fn min_opt(a: Option<i64>, b: Option<i64>) -> Option<i64> {

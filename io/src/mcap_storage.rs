@@ -1,13 +1,14 @@
-//! MCAP storage: streaming every message of a file with all CRCs checked.
+//! MCAP storage: streaming every message of a file with all CRCs checked, from any
+//! `Read + Seek` source (a file, bytes in memory).
 //!
 //! Reading goes through `mcap::io::MessageReader` over a `BufReader`, so memory scales with the
 //! largest chunk, not the file. The summary section, when there is one, is only used to learn
 //! the topics before streaming.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
-use std::io::{BufReader, Read, Seek};
-use std::path::Path;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
 
 use mcap::sans_io::LinearReaderOptions;
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
@@ -16,7 +17,9 @@ use mcap::{Channel, McapError};
 use crate::detect::io_error;
 use crate::guard::guarded;
 use crate::progress::{CountingReader, Progress};
-use crate::storage::{CDR, StorageInfo, TopicDesc, check_format, log_time_ns};
+use crate::storage::{
+    CDR, OnMessage, StorageInfo, StorageReader, TopicDesc, check_format, log_time_ns,
+};
 use crate::{ReadError, ReadErrorKind, TopicInfo};
 
 /// Largest record we agree to buffer. The mcap reader zero-fills a buffer of whatever length a
@@ -55,113 +58,184 @@ pub(crate) fn topic_desc(channel: &Channel<'_>) -> TopicDesc {
     }
 }
 
-/// The channels of the summary section, or `None` when the file has no usable summary (the
-/// streaming pass then finds the topics, and reports any corruption precisely).
-pub(crate) fn summary_topics(path: &Path) -> Option<Vec<TopicDesc>> {
-    let summary = guarded("MCAP", || read_summary(path)).ok()?.ok()??;
-    let mut topics: Vec<TopicDesc> = summary.channels.values().map(|c| topic_desc(c)).collect();
-    topics.sort_by(|a, b| a.name.cmp(&b.name));
-    Some(topics)
+/// What [`McapStorage::stream`] calls per message: channel, log time, CDR payload.
+type OnRecord<'a> = dyn FnMut(&Channel<'static>, u64, &[u8]) -> Result<(), ReadErrorKind> + 'a;
+
+/// An MCAP file over `R`.
+pub(crate) struct McapStorage<R> {
+    name: PathBuf,
+    source: R,
+    len: u64,
 }
 
-fn read_summary(path: &Path) -> Result<Option<mcap::Summary>, McapError> {
-    let mut file = File::open(path)?;
-    let file_len = file.metadata()?.len();
-    let mut reader = SummaryReader::new_with_options(
-        SummaryReaderOptions::default()
-            .with_file_size(file_len)
-            .with_record_length_limit(record_length_limit(file_len)),
-    );
-    while let Some(event) = reader.next_event() {
-        match event? {
-            SummaryReadEvent::ReadRequest(need) => {
-                let read = file.read(reader.insert(need))?;
-                reader.notify_read(read);
-            }
-            SummaryReadEvent::SeekRequest(to) => {
-                reader.notify_seeked(file.seek(to)?);
-            }
-        }
+impl McapStorage<File> {
+    pub fn open(path: &Path) -> Result<Self, ReadError> {
+        let file = File::open(path).map_err(|err| io_error(path, err))?;
+        let len = file.metadata().map_err(|err| io_error(path, err))?.len();
+        Ok(McapStorage::new(path, file, len))
     }
-    Ok(reader.finish())
 }
 
-/// What [`stream`] calls per message: channel, log time, CDR payload.
-pub(crate) type OnMessage<'a> =
-    dyn FnMut(&Channel<'static>, u64, &[u8]) -> Result<(), ReadErrorKind> + 'a;
+impl<R: Read + Seek> McapStorage<R> {
+    /// `len`: the source's length in bytes; `name` labels errors.
+    pub fn new(name: &Path, source: R, len: u64) -> Self {
+        McapStorage {
+            name: name.to_path_buf(),
+            source,
+            len,
+        }
+    }
 
-/// Calls `on_message(channel, log_time, data)` for every message in file order, after checking
-/// the whole file (to its end magic). Progress is in bytes of this file.
-pub(crate) fn stream(
-    path: &Path,
-    progress: &mut Progress,
-    on_message: &mut OnMessage,
-) -> Result<(), ReadError> {
-    let file = File::open(path).map_err(|err| io_error(path, err))?;
-    let file_len = file.metadata().map_err(|err| io_error(path, err))?.len();
-    let (source, bytes_read) = CountingReader::new(BufReader::with_capacity(1 << 16, file));
-    let mut reader = mcap::io::MessageReader::new_with_options(source, reader_options(file_len));
-    let mut count: u64 = 0;
-    loop {
-        let next = guarded("MCAP", || reader.next()).map_err(|kind| ReadError::new(path, kind))?;
-        let Some(message) = next else { break };
-        let message = message.map_err(|err| mcap_error(path, err))?;
-        on_message(&message.channel, message.log_time, &message.data)
-            .map_err(|kind| ReadError::new(path, kind))?;
-        count += 1;
-        if count.is_multiple_of(256) {
-            progress.update(bytes_read.get());
-        }
+    fn fail(&self, kind: ReadErrorKind) -> ReadError {
+        ReadError::new(&self.name, kind)
     }
-    progress.update(bytes_read.get());
-    Ok(())
-}
 
-/// Counts every message per topic. Refuses a file with a channel that is not CDR: nothing in
-/// it could be decoded, and a clear "no" beats a listing that later fails.
-pub(crate) fn info(path: &Path) -> Result<StorageInfo, ReadError> {
-    fn topic_info(desc: TopicDesc) -> TopicInfo {
-        TopicInfo {
-            name: desc.name,
-            type_name: desc.type_name,
-            serialization_format: desc.serialization_format,
-            message_count: 0,
-        }
-    }
-    let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
-    for desc in summary_topics(path).unwrap_or_default() {
-        check_format(&desc).map_err(|kind| ReadError::new(path, kind))?;
-        topics
-            .entry(desc.name.clone())
-            .or_insert_with(|| topic_info(desc));
-    }
-    let mut message_count: u64 = 0;
-    let mut start_ns: Option<i64> = None;
-    let mut end_ns: Option<i64> = None;
-    let mut callback = |_: u64, _: u64| {};
-    let mut progress = Progress::new(&mut callback);
-    stream(path, &mut progress, &mut |channel, log_time, _| {
-        if channel.message_encoding != CDR {
-            check_format(&topic_desc(channel))?;
-        }
-        let t = log_time_ns(&channel.topic, message_count as usize, log_time)?;
-        match topics.get_mut(&channel.topic) {
-            Some(topic) => topic.message_count += 1,
-            None => {
-                let mut topic = topic_info(topic_desc(channel));
-                topic.message_count = 1;
-                topics.insert(channel.topic.clone(), topic);
+    /// Calls `on_message(channel, log_time, data)` for every message in file order, after
+    /// checking the whole file (to its end magic).
+    fn stream(
+        &mut self,
+        progress: &mut Progress,
+        on_message: &mut OnRecord,
+    ) -> Result<(), ReadError> {
+        let name = self.name.clone();
+        self.source
+            .seek(SeekFrom::Start(0))
+            .map_err(|err| io_error(&name, err))?;
+        let (source, bytes_read) =
+            CountingReader::new(BufReader::with_capacity(1 << 16, &mut self.source));
+        let mut reader =
+            mcap::io::MessageReader::new_with_options(source, reader_options(self.len));
+        let mut count: u64 = 0;
+        loop {
+            let next =
+                guarded("MCAP", || reader.next()).map_err(|kind| ReadError::new(&name, kind))?;
+            let Some(message) = next else { break };
+            let message = message.map_err(|err| mcap_error(&name, err))?;
+            on_message(&message.channel, message.log_time, &message.data)
+                .map_err(|kind| ReadError::new(&name, kind))?;
+            count += 1;
+            if count.is_multiple_of(256) {
+                progress.update(bytes_read.get());
             }
         }
-        message_count += 1;
-        start_ns = Some(start_ns.map_or(t, |s| s.min(t)));
-        end_ns = Some(end_ns.map_or(t, |e| e.max(t)));
+        progress.update(bytes_read.get());
         Ok(())
-    })?;
-    Ok(StorageInfo {
-        topics: topics.into_values().collect(),
-        message_count,
-        start_ns,
-        end_ns,
-    })
+    }
+
+    fn read_summary(&mut self) -> Result<Option<mcap::Summary>, McapError> {
+        let mut reader = SummaryReader::new_with_options(
+            SummaryReaderOptions::default()
+                .with_file_size(self.len)
+                .with_record_length_limit(record_length_limit(self.len)),
+        );
+        while let Some(event) = reader.next_event() {
+            match event? {
+                SummaryReadEvent::ReadRequest(need) => {
+                    let read = self.source.read(reader.insert(need))?;
+                    reader.notify_read(read);
+                }
+                SummaryReadEvent::SeekRequest(to) => {
+                    reader.notify_seeked(self.source.seek(to)?);
+                }
+            }
+        }
+        Ok(reader.finish())
+    }
+}
+
+impl<R: Read + Seek> StorageReader for McapStorage<R> {
+    fn name(&self) -> &Path {
+        &self.name
+    }
+
+    fn len_bytes(&self) -> u64 {
+        self.len
+    }
+
+    /// The channels of the summary section, or `None` when the file has no usable summary (the
+    /// streaming pass then finds the topics, and reports any corruption precisely).
+    fn declared_topics(&mut self) -> Result<Option<Vec<TopicDesc>>, ReadError> {
+        let summary = guarded("MCAP", || self.read_summary())
+            .ok()
+            .and_then(Result::ok);
+        Ok(summary.flatten().map(|summary| {
+            let mut topics: Vec<TopicDesc> =
+                summary.channels.values().map(|c| topic_desc(c)).collect();
+            topics.sort_by(|a, b| a.name.cmp(&b.name));
+            topics
+        }))
+    }
+
+    fn read_messages(
+        &mut self,
+        wanted: &dyn Fn(&TopicDesc) -> bool,
+        progress: &mut Progress,
+        on_message: &mut OnMessage,
+    ) -> Result<Vec<TopicDesc>, ReadError> {
+        // Per channel: its topic, whether it is read, and how many of its messages were.
+        let mut channels: HashMap<u16, (TopicDesc, bool, usize)> = HashMap::new();
+        let mut met = Vec::new();
+        self.stream(progress, &mut |channel, log_time, data| {
+            let (desc, read, index) = channels.entry(channel.id).or_insert_with(|| {
+                let desc = topic_desc(channel);
+                met.push(desc.clone());
+                let read = wanted(&desc);
+                (desc, read, 0)
+            });
+            if !*read {
+                return Ok(());
+            }
+            let t = log_time_ns(&desc.name, *index, log_time)?;
+            *index += 1;
+            on_message(desc, t, data)
+        })?;
+        Ok(met)
+    }
+
+    fn info(&mut self) -> Result<StorageInfo, ReadError> {
+        fn topic_info(desc: TopicDesc) -> TopicInfo {
+            TopicInfo {
+                name: desc.name,
+                type_name: desc.type_name,
+                serialization_format: desc.serialization_format,
+                message_count: 0,
+            }
+        }
+        let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
+        for desc in self.declared_topics()?.unwrap_or_default() {
+            check_format(&desc).map_err(|kind| self.fail(kind))?;
+            topics
+                .entry(desc.name.clone())
+                .or_insert_with(|| topic_info(desc));
+        }
+        let mut message_count: u64 = 0;
+        let mut start_ns: Option<i64> = None;
+        let mut end_ns: Option<i64> = None;
+        let mut callback = |_: u64, _: u64| {};
+        let mut progress = Progress::new(&mut callback);
+        self.stream(&mut progress, &mut |channel, log_time, _| {
+            if channel.message_encoding != CDR {
+                check_format(&topic_desc(channel))?;
+            }
+            let t = log_time_ns(&channel.topic, message_count as usize, log_time)?;
+            match topics.get_mut(&channel.topic) {
+                Some(topic) => topic.message_count += 1,
+                None => {
+                    let mut topic = topic_info(topic_desc(channel));
+                    topic.message_count = 1;
+                    topics.insert(channel.topic.clone(), topic);
+                }
+            }
+            message_count += 1;
+            start_ns = Some(start_ns.map_or(t, |s| s.min(t)));
+            end_ns = Some(end_ns.map_or(t, |e| e.max(t)));
+            Ok(())
+        })?;
+        Ok(StorageInfo {
+            topics: topics.into_values().collect(),
+            message_count,
+            start_ns,
+            end_ns,
+        })
+    }
 }

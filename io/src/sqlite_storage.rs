@@ -2,15 +2,16 @@
 //! and `messages(id, topic_id, timestamp, data)`, the same in every rosbag2 version.
 //!
 //! Databases are opened read-only and `immutable`, so reading never writes a journal or `-shm`
-//! file beside the bag (bags often sit on read-only media) and never waits on a lock.
+//! file beside the bag (bags often sit on read-only media) and never waits on a lock. Bytes in
+//! memory are read through SQLite's own deserialization into an in-memory database.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use rusqlite::{Connection, OpenFlags, params};
+use rusqlite::{Connection, MAIN_DB, OpenFlags, params};
 
 use crate::guard::guarded;
 use crate::progress::Progress;
-use crate::storage::{StorageInfo, TopicDesc, check_format};
+use crate::storage::{OnMessage, StorageInfo, StorageReader, TopicDesc, check_format};
 use crate::{ReadError, ReadErrorKind, TopicInfo};
 
 fn sqlite_error(path: &Path, err: rusqlite::Error) -> ReadError {
@@ -31,7 +32,7 @@ fn immutable_uri(path: &Path) -> String {
     uri
 }
 
-fn open(path: &Path) -> Result<Connection, ReadError> {
+fn open_file(path: &Path) -> Result<Connection, ReadError> {
     let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
         | OpenFlags::SQLITE_OPEN_URI
         | OpenFlags::SQLITE_OPEN_NO_MUTEX;
@@ -69,33 +70,48 @@ fn topics_with_ids(path: &Path, conn: &Connection) -> Result<Vec<(i64, TopicDesc
     })
 }
 
-pub(crate) fn topics(path: &Path) -> Result<Vec<TopicDesc>, ReadError> {
-    let conn = open(path)?;
-    Ok(topics_with_ids(path, &conn)?
-        .into_iter()
-        .map(|(_, desc)| desc)
-        .collect())
+/// A rosbag2 sqlite3 database, from a file or from bytes.
+pub(crate) struct SqliteStorage {
+    name: PathBuf,
+    conn: Connection,
+    len: u64,
 }
 
-/// What [`stream`] calls per message: timestamp (ns) and CDR payload.
-pub(crate) type OnRow<'a> = dyn FnMut(i64, &[u8]) -> Result<(), ReadErrorKind> + 'a;
+impl SqliteStorage {
+    pub fn open(path: &Path) -> Result<Self, ReadError> {
+        Ok(SqliteStorage {
+            name: path.to_path_buf(),
+            conn: open_file(path)?,
+            len: std::fs::metadata(path).map_or(0, |m| m.len()),
+        })
+    }
 
-/// Calls `on_message(timestamp_ns, data)` for every message of `topic`, by time. Progress is
-/// in bytes of the file, pro rata of the topic's messages.
-pub(crate) fn stream(
-    path: &Path,
-    topic: &str,
-    progress: &mut Progress,
-    on_message: &mut OnRow,
-) -> Result<(), ReadError> {
-    let conn = open(path)?;
-    let ids: Vec<i64> = topics_with_ids(path, &conn)?
-        .into_iter()
-        .filter(|(_, desc)| desc.name == topic)
-        .map(|(id, _)| id)
-        .collect();
-    let file_len = std::fs::metadata(path).map_or(0, |m| m.len());
-    for id in ids {
+    /// A copy of `data` as a read-only in-memory database; `name` labels errors.
+    pub fn from_bytes(name: &Path, data: &[u8]) -> Result<Self, ReadError> {
+        let mut conn = run(name, Connection::open_in_memory)?;
+        run(name, || {
+            conn.deserialize_read_exact(MAIN_DB, data, data.len(), true)
+        })?;
+        Ok(SqliteStorage {
+            name: name.to_path_buf(),
+            conn,
+            len: data.len() as u64,
+        })
+    }
+
+    fn topics_with_ids(&self) -> Result<Vec<(i64, TopicDesc)>, ReadError> {
+        topics_with_ids(&self.name, &self.conn)
+    }
+
+    /// Every message of the topic with database id `id`, by time.
+    fn read_topic(
+        &self,
+        id: i64,
+        desc: &TopicDesc,
+        progress: &mut Progress,
+        on_message: &mut OnMessage,
+    ) -> Result<(), ReadError> {
+        let (path, conn) = (self.name.as_path(), &self.conn);
         let total: i64 = run(path, || {
             conn.query_row(
                 "SELECT COUNT(*) FROM messages WHERE topic_id = ?1",
@@ -123,61 +139,101 @@ pub(crate) fn stream(
                 })?;
                 Ok((timestamp, data))
             })?;
-            on_message(timestamp, data).map_err(|kind| ReadError::new(path, kind))?;
+            on_message(desc, timestamp, data).map_err(|kind| ReadError::new(path, kind))?;
             done += 1;
             if done.is_multiple_of(256) {
-                progress.update(file_len.saturating_mul(done) / total);
+                progress.update(self.len.saturating_mul(done) / total);
             }
         }
+        Ok(())
     }
-    Ok(())
 }
 
-/// Counts every message per topic by reading each row, data included, so a damaged page
-/// anywhere in the table is found (an index-only `COUNT(*)` would not touch them).
-pub(crate) fn info(path: &Path) -> Result<StorageInfo, ReadError> {
-    let conn = open(path)?;
-    let listed = topics_with_ids(path, &conn)?;
-    for (_, desc) in &listed {
-        check_format(desc).map_err(|kind| ReadError::new(path, kind))?;
+impl StorageReader for SqliteStorage {
+    fn name(&self) -> &Path {
+        &self.name
     }
-    let mut counts: Vec<u64> = vec![0; listed.len()];
-    let mut message_count: u64 = 0;
-    let mut start_ns: Option<i64> = None;
-    let mut end_ns: Option<i64> = None;
-    let mut stmt = run(path, || {
-        conn.prepare("SELECT topic_id, timestamp, data FROM messages")
-    })?;
-    let mut rows = run(path, || stmt.query([]))?;
-    while let Some(row) = run(path, || rows.next())? {
-        let (topic_id, t) = run(path, || {
-            let topic_id: i64 = row.get(0)?;
-            let t: i64 = row.get(1)?;
-            // Touch the data so its pages (and overflow pages) are read.
-            let _len = row.get_ref(2)?.as_bytes_or_null()?.map_or(0, <[u8]>::len);
-            Ok((topic_id, t))
-        })?;
-        if let Some(i) = listed.iter().position(|(id, _)| *id == topic_id) {
-            counts[i] += 1;
+
+    fn len_bytes(&self) -> u64 {
+        self.len
+    }
+
+    fn declared_topics(&mut self) -> Result<Option<Vec<TopicDesc>>, ReadError> {
+        Ok(Some(
+            self.topics_with_ids()?
+                .into_iter()
+                .map(|(_, desc)| desc)
+                .collect(),
+        ))
+    }
+
+    /// Topic by topic in the order of the `topics` table, each by time. A name listed twice is
+    /// read once (its rows under every id of that name would otherwise come twice).
+    fn read_messages(
+        &mut self,
+        wanted: &dyn Fn(&TopicDesc) -> bool,
+        progress: &mut Progress,
+        on_message: &mut OnMessage,
+    ) -> Result<Vec<TopicDesc>, ReadError> {
+        let listed = self.topics_with_ids()?;
+        let mut done = std::collections::HashSet::new();
+        for (_, desc) in &listed {
+            if !wanted(desc) || !done.insert(desc.name.as_str()) {
+                continue;
+            }
+            for (id, _) in listed.iter().filter(|(_, d)| d.name == desc.name) {
+                self.read_topic(*id, desc, progress, on_message)?;
+            }
         }
-        message_count += 1;
-        start_ns = Some(start_ns.map_or(t, |s| s.min(t)));
-        end_ns = Some(end_ns.map_or(t, |e| e.max(t)));
+        Ok(listed.into_iter().map(|(_, desc)| desc).collect())
     }
-    let topics = listed
-        .into_iter()
-        .zip(counts)
-        .map(|((_, desc), message_count)| TopicInfo {
-            name: desc.name,
-            type_name: desc.type_name,
-            serialization_format: desc.serialization_format,
+
+    /// Counts every message per topic by reading each row, data included, so a damaged page
+    /// anywhere in the table is found (an index-only `COUNT(*)` would not touch them).
+    fn info(&mut self) -> Result<StorageInfo, ReadError> {
+        let (path, conn) = (self.name.as_path(), &self.conn);
+        let listed = topics_with_ids(path, conn)?;
+        for (_, desc) in &listed {
+            check_format(desc).map_err(|kind| ReadError::new(path, kind))?;
+        }
+        let mut counts: Vec<u64> = vec![0; listed.len()];
+        let mut message_count: u64 = 0;
+        let mut start_ns: Option<i64> = None;
+        let mut end_ns: Option<i64> = None;
+        let mut stmt = run(path, || {
+            conn.prepare("SELECT topic_id, timestamp, data FROM messages")
+        })?;
+        let mut rows = run(path, || stmt.query([]))?;
+        while let Some(row) = run(path, || rows.next())? {
+            let (topic_id, t) = run(path, || {
+                let topic_id: i64 = row.get(0)?;
+                let t: i64 = row.get(1)?;
+                // Touch the data so its pages (and overflow pages) are read.
+                let _len = row.get_ref(2)?.as_bytes_or_null()?.map_or(0, <[u8]>::len);
+                Ok((topic_id, t))
+            })?;
+            if let Some(i) = listed.iter().position(|(id, _)| *id == topic_id) {
+                counts[i] += 1;
+            }
+            message_count += 1;
+            start_ns = Some(start_ns.map_or(t, |s| s.min(t)));
+            end_ns = Some(end_ns.map_or(t, |e| e.max(t)));
+        }
+        let topics = listed
+            .into_iter()
+            .zip(counts)
+            .map(|((_, desc), message_count)| TopicInfo {
+                name: desc.name,
+                type_name: desc.type_name,
+                serialization_format: desc.serialization_format,
+                message_count,
+            })
+            .collect();
+        Ok(StorageInfo {
+            topics,
             message_count,
+            start_ns,
+            end_ns,
         })
-        .collect();
-    Ok(StorageInfo {
-        topics,
-        message_count,
-        start_ns,
-        end_ns,
-    })
+    }
 }

@@ -2,9 +2,14 @@
 //! storage: the topics a file declares, what it holds, and the checks they all make. As in
 //! rosbag2, storage knows files and records; `imu_topic` above picks the topic and the stamps.
 
+use std::path::Path;
+
 use eots_msgs::sensor_msgs::Imu;
 
-use crate::{ReadErrorKind, TopicInfo};
+use crate::mcap_storage::McapStorage;
+use crate::progress::Progress;
+use crate::sqlite_storage::SqliteStorage;
+use crate::{ReadError, ReadErrorKind, StorageKind, TopicInfo};
 
 /// The serialization format ROS 2 RMWs write; the only one we decode.
 pub(crate) const CDR: &str = "cdr";
@@ -49,4 +54,70 @@ pub(crate) struct StorageInfo {
     pub message_count: u64,
     pub start_ns: Option<i64>,
     pub end_ns: Option<i64>,
+}
+
+/// What [`StorageReader::read_messages`] hands on per message: its topic, log (receive) time
+/// in ns, CDR payload.
+pub(crate) type OnMessage<'a> = dyn FnMut(&TopicDesc, i64, &[u8]) -> Result<(), ReadErrorKind> + 'a;
+
+/// A storage file opened for reading, on disk or in memory: what each storage plugin (MCAP,
+/// rosbag2 sqlite3) gives the message layer above it, as rosbag2's storage interface does. The
+/// plugin knows records and files; which topic to read and which stamps to use is decided above.
+pub(crate) trait StorageReader {
+    /// The file's name, for errors.
+    fn name(&self) -> &Path;
+
+    /// Its length in bytes, for progress.
+    fn len_bytes(&self) -> u64;
+
+    /// The topics the file declares before any message is read (sqlite3: its `topics` table;
+    /// MCAP: the summary section), `None` when only reading every message tells (an MCAP file
+    /// without a usable summary).
+    fn declared_topics(&mut self) -> Result<Option<Vec<TopicDesc>>, ReadError>;
+
+    /// Calls `on_message` for every message of a topic `wanted` accepts, in storage order
+    /// (MCAP: file order; sqlite3: topic by topic, each by time), checking what the storage
+    /// checks (MCAP: every CRC to the end magic). A storage that cannot select reads everything
+    /// and skips the rest. Progress is in bytes of this file. Returns every topic the file
+    /// holds, read or not, in order of first appearance.
+    fn read_messages(
+        &mut self,
+        wanted: &dyn Fn(&TopicDesc) -> bool,
+        progress: &mut Progress,
+        on_message: &mut OnMessage,
+    ) -> Result<Vec<TopicDesc>, ReadError>;
+
+    /// Counts every message per topic, reading each one (so damage anywhere is found), like
+    /// `ros2 bag info`. Refuses a topic that is not CDR.
+    fn info(&mut self) -> Result<StorageInfo, ReadError>;
+}
+
+/// Where a storage file's bytes are.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum StorageBytes<'a> {
+    File(&'a Path),
+    /// Bytes in memory, named for errors.
+    Memory {
+        name: &'a Path,
+        data: &'a [u8],
+    },
+}
+
+/// Opens a storage file of `kind`.
+pub(crate) fn open_storage<'a>(
+    kind: StorageKind,
+    bytes: StorageBytes<'a>,
+) -> Result<Box<dyn StorageReader + 'a>, ReadError> {
+    Ok(match (kind, bytes) {
+        (StorageKind::Mcap, StorageBytes::File(path)) => Box::new(McapStorage::open(path)?),
+        (StorageKind::Mcap, StorageBytes::Memory { name, data }) => Box::new(McapStorage::new(
+            name,
+            std::io::Cursor::new(data),
+            data.len() as u64,
+        )),
+        (StorageKind::Sqlite3, StorageBytes::File(path)) => Box::new(SqliteStorage::open(path)?),
+        (StorageKind::Sqlite3, StorageBytes::Memory { name, data }) => {
+            Box::new(SqliteStorage::from_bytes(name, data)?)
+        }
+    })
 }

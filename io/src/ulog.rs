@@ -128,8 +128,19 @@ pub(crate) fn read(
 ) -> Result<ReadSeries, ReadError> {
     let file = File::open(path).map_err(|err| io_error(path, err))?;
     let file_len = file.metadata().map_err(|err| io_error(path, err))?.len();
+    read_from(path, file, file_len, topic, progress)
+}
+
+/// Reads the ULog from `source` (`file_len` bytes), `path` naming it in errors.
+pub(crate) fn read_from(
+    path: &Path,
+    source: impl Read + 'static,
+    file_len: u64,
+    topic: UlogTopic,
+    progress: &mut Progress,
+) -> Result<ReadSeries, ReadError> {
     progress.set_total(file_len);
-    let (framed, end) = Framing::new(BufReader::with_capacity(1 << 16, file));
+    let (framed, end) = Framing::new(BufReader::with_capacity(1 << 16, source));
     let (source, bytes_read) = CountingReader::new(framed);
     let fail = |kind: ReadErrorKind| ReadError::new(path, kind);
     let ulog_error = |err: ULogError| match err {

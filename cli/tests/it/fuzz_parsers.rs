@@ -1,5 +1,8 @@
-//! Seeded mutation fuzzing of every parser behind `eots` and the nodes: no input may panic, hang
-//! or give an error that is not one line.
+//! Seeded mutation fuzzing of the parsers behind `eots` and the nodes that take more than one
+//! file's bytes (bag directories, recovery) or text (profiles, gimbal configs, node parameters,
+//! ROS arguments, launch configs): no input may panic, hang or give an error that is not one
+//! line. The single-file readers (MCAP, sqlite3, ULog, CSV) are property-tested over bytes in
+//! memory instead, in `io/tests/it/in_memory.rs`.
 //!
 //! Each parser gets valid seed inputs (written here with `eots_io` and the test helpers, plus the
 //! real third-party files of `../shared/data` when present), mutated at random: bit flips, byte
@@ -35,10 +38,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::inputs::{
-    SENSOR_COMBINED_FORMAT, gyro, gyro_f32, imu, metadata_yaml, sensor_combined, stamp_ns,
-    ulog_bytes, write_db3, write_imu_mcap, write_split_bag, write_wrong_type_mcap,
+    gyro, imu, metadata_yaml, stamp_ns, write_imu_mcap, write_split_bag, write_wrong_type_mcap,
 };
-use eots_io::{ChunkCompression, ReadErrorKind, ReadOptions, StampSource, UlogTopic};
+use eots_io::{ChunkCompression, ReadErrorKind, ReadOptions, StampSource};
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::{RosMessage, encode_cdr};
 use eots_testkit::{scratch_dir, shared_file, workspace_root};
@@ -654,32 +656,6 @@ fn mcap_seeds(dir: &Path) -> Vec<Vec<u8>> {
     seeds
 }
 
-#[test]
-fn fuzz_mcap_reader() {
-    let dir = scratch_dir("fuzz_mcap");
-    let seeds = mcap_seeds(&dir);
-    let path = dir.join("input.mcap");
-    let mut k = 0u64;
-    fuzz(
-        "mcap",
-        0x6d63_6170,
-        seeds,
-        false,
-        2000,
-        Some("input.mcap"),
-        |bytes| {
-            std::fs::write(&path, bytes).unwrap();
-            k += 1;
-            let read = read_outcome(&path, &options(k));
-            if k.is_multiple_of(3) {
-                worse(read, info_outcome(&path))
-            } else {
-                read
-            }
-        },
-    );
-}
-
 /// `eots bag recover` on the MCAP seeds, strict and `--keep-unverified` in turn: whatever it
 /// writes must be a bag the readers take. (Our own code runs under the panic guard as "MCAP
 /// recovery"; a panic caught there is our bug, and found.)
@@ -726,50 +702,6 @@ fn fuzz_bag_recover() {
     );
 }
 
-fn db3_seeds(dir: &Path) -> Vec<Vec<u8>> {
-    let mut seeds = Vec::new();
-    let p = dir.join("seed.db3");
-    write_db3(&p, Imu::TYPE_NAME, 200.0, 40, |i| {
-        encode_cdr(&imu(stamp_ns(i, 200.0), gyro(i, 200.0)))
-    });
-    seeds.push(std::fs::read(&p).unwrap());
-    write_db3(&p, "std_msgs/msg/String", 200.0, 10, |_| {
-        vec![0, 1, 0, 0, 3, 0, 0, 0, b'h', b'i', 0]
-    });
-    seeds.push(std::fs::read(&p).unwrap());
-    seeds.extend(shared_seeds(
-        "fuzz_db3_reader",
-        &["rosbags-testbag/test_bag_sqlite3/test_bag_sqlite3.db3"],
-    ));
-    seeds
-}
-
-#[test]
-fn fuzz_db3_reader() {
-    let dir = scratch_dir("fuzz_db3");
-    let seeds = db3_seeds(&dir);
-    let path = dir.join("input.db3");
-    let mut k = 0u64;
-    fuzz(
-        "db3",
-        0x6462_3300,
-        seeds,
-        false,
-        1500,
-        Some("input.db3"),
-        |bytes| {
-            std::fs::write(&path, bytes).unwrap();
-            k += 1;
-            let read = read_outcome(&path, &options(k));
-            if k.is_multiple_of(3) {
-                worse(read, info_outcome(&path))
-            } else {
-                read
-            }
-        },
-    );
-}
-
 #[test]
 fn fuzz_bag_directory_metadata() {
     // The parts stay good: metadata.yaml is what is mutated.
@@ -804,92 +736,6 @@ fn fuzz_bag_directory_metadata() {
 }
 
 // --- CSV and ULog -----------------------------------------------------------------------------
-
-#[test]
-fn fuzz_csv_reader() {
-    let dir = scratch_dir("fuzz_csv");
-    let p = dir.join("seed.csv");
-    common::write_csv(&p, 200.0, 1.0, |_, _, _| {});
-    let mut seeds = vec![
-        std::fs::read(&p).unwrap(),
-        b"#t,x,y,z\r\n7, 0.5 ,0.25,1e-3,9.8,0,0\r\n8,0.5,0.25,1e-3,9.8,0,0\r\n".to_vec(),
-    ];
-    let mut series = eots_core::series::RateSeries::default();
-    for i in 0..100 {
-        series.push(stamp_ns(i, 400.0), gyro(i, 400.0));
-    }
-    eots_io::write_rate_csv(&p, &series).unwrap();
-    seeds.push(std::fs::read(&p).unwrap());
-    if let Some(real) =
-        shared_file("fuzz_csv_reader", "euroc-v1-01-easy/imu0.csv").and_then(read_bytes)
-    {
-        let head: Vec<&[u8]> = real.split_inclusive(|b| *b == b'\n').take(300).collect();
-        seeds.push(head.concat());
-    }
-    let path = dir.join("input.csv");
-    fuzz(
-        "csv",
-        0x6373_7600,
-        seeds,
-        true,
-        3000,
-        Some("input.csv"),
-        |bytes| {
-            std::fs::write(&path, bytes).unwrap();
-            read_outcome(&path, &ReadOptions::default())
-        },
-    );
-}
-
-#[test]
-fn fuzz_ulog_reader() {
-    let dir = scratch_dir("fuzz_ulog");
-    let mut seeds = vec![
-        ulog_bytes(SENSOR_COMBINED_FORMAT, 60, |i| {
-            sensor_combined((stamp_ns(i, 200.0) / 1000) as u64, gyro_f32(i, 200.0))
-        }),
-        ulog_bytes(
-            "vehicle_angular_velocity:uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz;",
-            60,
-            |i| {
-                let mut d = ((stamp_ns(i, 400.0) / 1000) as u64).to_le_bytes().to_vec();
-                d.extend(sensor_combined(
-                    (stamp_ns(i, 400.0) / 1000) as u64,
-                    gyro_f32(i, 400.0),
-                ));
-                d
-            },
-        ),
-    ];
-    seeds.extend(shared_seeds(
-        "fuzz_ulog_reader",
-        &["px4-ulog/sample_log_small.ulg"],
-    ));
-    let path = dir.join("input.ulg");
-    let mut k = 0u64;
-    fuzz(
-        "ulog",
-        0x756c_6f67,
-        seeds,
-        false,
-        800,
-        Some("input.ulg"),
-        |bytes| {
-            std::fs::write(&path, bytes).unwrap();
-            k += 1;
-            let ulog_topic = if k.is_multiple_of(2) {
-                UlogTopic::SensorCombined
-            } else {
-                UlogTopic::VehicleAngularVelocity
-            };
-            let opts = ReadOptions {
-                ulog_topic,
-                ..ReadOptions::default()
-            };
-            read_outcome(&path, &opts)
-        },
-    );
-}
 
 // --- YAML files: profile, gimbal config, node parameters --------------------------------------
 

@@ -10,6 +10,7 @@ mod bag_resume;
 mod bag_split;
 mod bag_writer;
 mod bags;
+mod in_memory;
 mod real_flights;
 mod recover;
 mod write_failures;

@@ -6,6 +6,8 @@
 //! CI sets `EOTS_REQUIRE_SHARED_DATA=1`, which turns a missing folder into a test failure so
 //! that the real-data tests can never be skipped silently there.
 
+pub mod ulog;
+
 use std::path::PathBuf;
 
 /// The workspace root (the folder holding the top-level `Cargo.toml`).
