@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::detect::{MCAP_MAGIC, SQLITE_MAGIC, io_error};
-use crate::partial::partial_path;
+use crate::partial::write_file_atomically;
 use crate::qos::{OfferedQos, QosProfile};
 use crate::{ReadError, ReadErrorKind, StorageFile, StorageKind, WriteError};
 
@@ -158,7 +158,7 @@ pub(crate) struct BagDescription<'a> {
 }
 
 /// Writes `dir/metadata.yaml` describing `bag` (files that are already complete and in place),
-/// atomically: beside it as `.partial`, synced, then renamed. Returns the path written.
+/// atomically (a temporary file beside it, synced, then renamed). Returns the path written.
 pub(crate) fn write(dir: &Path, bag: &BagDescription<'_>) -> Result<PathBuf, WriteError> {
     let meta_path = dir.join("metadata.yaml");
     let io = |source| WriteError::Io {
@@ -178,22 +178,15 @@ pub(crate) fn write(dir: &Path, bag: &BagDescription<'_>) -> Result<PathBuf, Wri
         }
     })?;
     let text = format!("{text}{RESERVE_LINE}");
-    let partial = partial_path(&meta_path);
-    let result = (|| {
-        let mut file = std::fs::File::create(&partial)?;
-        std::io::Write::write_all(&mut file, text.as_bytes())?;
-        file.sync_all()?;
-        drop(file);
-        std::fs::rename(&partial, &meta_path)
-    })();
-    if let Err(err) = result {
-        let _ = std::fs::remove_file(&partial);
-        if !is_out_of_space(&err) {
-            return Err(io(err));
+    if let Err(err) = write_file_atomically(&meta_path, text.as_bytes()) {
+        match &err {
+            // A full disk: the file there already has its blocks, so overwrite it in place.
+            // Not atomic, but the alternative is a bag whose last file no listing names.
+            WriteError::Io { source, .. } if is_out_of_space(source) => {
+                rewrite_in_place(&meta_path, &text).map_err(|_| err)?;
+            }
+            _ => return Err(err),
         }
-        // A full disk: the file there already has its blocks, so overwrite it in place. Not
-        // atomic, but the alternative is a bag whose last file no listing names.
-        rewrite_in_place(&meta_path, &text).map_err(|_| io(err))?;
     }
     Ok(meta_path)
 }
