@@ -265,30 +265,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
     {
         crate::run_bag::write(&ensure_parent(out)?, &runs, cfg.loop_rate_hz)?;
     } else if let Some(out) = &args.out {
-        let mut text = String::from("t_s");
-        for r in &runs {
-            let a = r.axis.name();
-            text.push_str(&format!(
-                ",{a}_los_rad,{a}_rate_rad_s,{a}_torque_nm,{a}_friction_nm,{a}_base_rate_rad_s"
-            ));
-        }
-        text.push('\n');
-        for i in 0..runs[0].trace.los_rad.len() {
-            text.push_str(&format!("{}", i as f64 / cfg.loop_rate_hz));
-            for r in &runs {
-                let t = &r.trace;
-                text.push_str(&format!(
-                    ",{},{},{},{},{}",
-                    t.los_rad[i],
-                    t.rate_rad_s[i],
-                    t.torque_nm[i],
-                    t.friction_nm[i],
-                    t.base_rate_rad_s[i]
-                ));
-            }
-            text.push('\n');
-        }
-        std::fs::write(ensure_parent(out)?, text)
+        write_trace_csv(&ensure_parent(out)?, &runs, cfg.loop_rate_hz)
             .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     if let Some(path) = &args.plot {
@@ -381,5 +358,44 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
             &rows
         )
     );
+    Ok(())
+}
+
+/// `simulate --out X.csv`: `t_s`, then per axis LOS, rate, torque, friction and base rate, one
+/// row per loop period.
+fn write_trace_csv(path: &Path, runs: &[stabilization::AxisRun], loop_rate_hz: f64) -> Result<()> {
+    let mut out = csv::Writer::from_path(path)?;
+    let mut header = vec!["t_s".to_string()];
+    for r in runs {
+        let a = r.axis.name();
+        header.extend(
+            [
+                "los_rad",
+                "rate_rad_s",
+                "torque_nm",
+                "friction_nm",
+                "base_rate_rad_s",
+            ]
+            .map(|q| format!("{a}_{q}")),
+        );
+    }
+    out.write_record(&header)?;
+    for i in 0..runs[0].trace.los_rad.len() {
+        out.write_field((i as f64 / loop_rate_hz).to_string())?;
+        for r in runs {
+            let t = &r.trace;
+            for v in [
+                t.los_rad[i],
+                t.rate_rad_s[i],
+                t.torque_nm[i],
+                t.friction_nm[i],
+                t.base_rate_rad_s[i],
+            ] {
+                out.write_field(v.to_string())?;
+            }
+        }
+        out.write_record(None::<&[u8]>)?;
+    }
+    out.flush()?;
     Ok(())
 }

@@ -5,7 +5,7 @@
 //! `sine`, `record` numbers each contiguous test run. `--generate` writes such a file from the
 //! simulated plant of a config, so the round trip can be checked.
 
-use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -39,22 +39,30 @@ pub struct IdentifyArgs {
 }
 
 fn write_experiment(path: &Path, exp: &Experiment) -> Result<()> {
-    let mut text = format!(
-        "# eots motor experiment\n# torque_constant_nm_per_a: {}\nrecord,test,t_s,current_a,rate_rad_s\n",
-        exp.torque_constant_nm_per_a
-    );
-    for (k, r) in exp.records.iter().enumerate() {
-        for (i, (c, w)) in r.current_a.iter().zip(&r.rate_rad_s).enumerate() {
-            let _ = writeln!(
-                text,
-                "{k},{},{},{c},{w}",
-                r.kind.name(),
-                i as f64 / r.sample_rate_hz
-            );
+    let write = || -> Result<()> {
+        let mut file = std::io::BufWriter::new(std::fs::File::create(ensure_parent(path)?)?);
+        writeln!(
+            file,
+            "# eots motor experiment\n# torque_constant_nm_per_a: {}",
+            exp.torque_constant_nm_per_a
+        )?;
+        let mut out = csv::Writer::from_writer(file);
+        out.write_record(["record", "test", "t_s", "current_a", "rate_rad_s"])?;
+        for (k, r) in exp.records.iter().enumerate() {
+            for (i, (c, w)) in r.current_a.iter().zip(&r.rate_rad_s).enumerate() {
+                out.write_record([
+                    k.to_string(),
+                    r.kind.name().to_string(),
+                    (i as f64 / r.sample_rate_hz).to_string(),
+                    c.to_string(),
+                    w.to_string(),
+                ])?;
+            }
         }
-    }
-    std::fs::write(ensure_parent(path)?, text)
-        .with_context(|| format!("{}: cannot write", path.display()))
+        out.flush()?;
+        Ok(())
+    };
+    write().with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// A record as read, before its sampling is checked.

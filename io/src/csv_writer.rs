@@ -2,8 +2,8 @@
 //! EuRoC tooling read it back. Rates are printed with Rust's shortest round-trip formatting:
 //! reading the file back gives the same bits.
 
+use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use eots_core::series::RateSeries;
@@ -11,8 +11,13 @@ use eots_core::series::RateSeries;
 use crate::WriteError;
 use crate::partial::partial_path;
 
-const HEADER: &str =
-    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1]\n";
+/// EuRoC's header, a `#` comment line of the four column names.
+const HEADER: [&str; 4] = [
+    "#timestamp [ns]",
+    "w_RS_S_x [rad s^-1]",
+    "w_RS_S_y [rad s^-1]",
+    "w_RS_S_z [rad s^-1]",
+];
 
 /// Writes `series` as `timestamp [ns], w_x, w_y, w_z [rad/s]` rows under a `#` header.
 ///
@@ -37,13 +42,20 @@ pub fn write_rate_csv(path: &Path, series: &RateSeries) -> Result<(), WriteError
         source,
     };
     let result = (|| {
-        let mut out = BufWriter::new(File::create(&partial)?);
-        out.write_all(HEADER.as_bytes())?;
+        let mut out = csv::Writer::from_writer(File::create(&partial)?);
+        out.write_record(HEADER)?;
         let [x, y, z] = &series.rate_rad_s;
+        let mut field = String::new();
         for i in 0..n {
-            // `{:?}` is the shortest string that parses back to the same f64 (with an exponent
-            // for tiny or huge values, where `{}` would print hundreds of digits).
-            writeln!(out, "{},{:?},{:?},{:?}", series.t_ns[i], x[i], y[i], z[i])?;
+            out.write_field(series.t_ns[i].to_string())?;
+            for axis in [x, y, z] {
+                // `{:?}` is the shortest string that parses back to the same f64 (with an
+                // exponent for tiny or huge values, where `{}` would print hundreds of digits).
+                field.clear();
+                let _ = write!(field, "{:?}", axis[i]);
+                out.write_field(&field)?;
+            }
+            out.write_record(None::<&[u8]>)?;
         }
         let file = out.into_inner().map_err(|err| err.into_error())?;
         file.sync_all()?;
