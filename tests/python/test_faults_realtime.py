@@ -282,6 +282,13 @@ def recorded_faults(report):
             if i["fault"] and not (i["node"] == "recorder" and "never arrived" in i["what"])]
 
 
+class Windows(list):
+    """The 0.5 s jitter values of a stretch, µrad; printed as their count only."""
+
+    def __repr__(self):
+        return f"<{len(self)} windows>"
+
+
 def jitter_summary(files, t0, t_from, t_to):
     """Median and largest 0.5 s LOS jitter per axis over [t_from, t_to], µrad. The median is
     the LOS as it runs; a real-time run's overall RMS is too often set by one hiccup of a loaded
@@ -293,15 +300,29 @@ def jitter_summary(files, t0, t_from, t_to):
         w = [j for _, j in windowed_jitter_urad(lt, [getattr(m, f"{axis}_rad") for _, m in los],
                                                 t_from, t_to)]
         assert len(w) >= 4, f"{axis}: only {len(w)} LOS windows in [{t_from}, {t_to}]"
-        out[axis] = {"median": float(np.median(w)), "max": float(np.max(w))}
+        out[axis] = {"median": float(np.median(w)), "max": float(np.max(w)),
+                     "windows": Windows(w)}
     return out
 
 
 def assert_jitter_close(got, ref, what, tolerance=0.2):
+    """The median 0.5 s jitter after a fault within `tolerance` of the fault-free run's median,
+    or at most what the fault-free run itself shows as a median over as many windows: the 90th
+    percentile of its rolling medians of that length. On this 2-core VM a median over 4
+    windows (2 s) varies by more than 20 % within one fault-free run, and from one run to the
+    next (tilt: 79.9 and 84.3 µrad fault-free, 103.7 and 104.7 µrad after faults whose other
+    checks all passed, in CI); a loop that did not recover (a slew, an open loop) is tens of
+    times the fault-free jitter."""
     for axis in ("pan", "tilt"):
         g, r = got[axis]["median"], ref[axis]["median"]
-        assert g <= (1 + tolerance) * r, (
-            f"{what}: {axis} LOS jitter median {g:.1f} µrad, fault-free {r:.1f} µrad")
+        n = len(got[axis]["windows"])
+        w = ref[axis]["windows"]
+        rolling = [float(np.median(w[k:k + n])) for k in range(0, max(1, len(w) - n + 1))]
+        r90 = float(np.percentile(rolling, 90))
+        bound = max((1 + tolerance) * r, r90)
+        assert g <= bound, (
+            f"{what}: {axis} LOS jitter median {g:.1f} µrad over {n} windows; fault-free "
+            f"median {r:.1f}, 90th percentile of its {n}-window medians {r90:.1f} µrad")
 
 
 def assert_loop_closed(rc, report, stderr, what, t0=None):
