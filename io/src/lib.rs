@@ -393,13 +393,9 @@ pub(crate) enum StorageKind {
 /// The storage files behind a bag path: the file itself, or the files metadata.yaml lists.
 fn storage_files(path: &Path, format: InputFormat) -> Result<Vec<StorageFile>, ReadError> {
     match format {
-        InputFormat::Mcap => Ok(vec![StorageFile {
+        InputFormat::Mcap | InputFormat::Sqlite3 => Ok(vec![StorageFile {
             path: path.to_path_buf(),
-            kind: StorageKind::Mcap,
-        }]),
-        InputFormat::Sqlite3 => Ok(vec![StorageFile {
-            path: path.to_path_buf(),
-            kind: StorageKind::Sqlite3,
+            kind: storage_kind(format),
         }]),
         _ => rosbag2_metadata::storage_files(&detect::bag_dir(path)),
     }

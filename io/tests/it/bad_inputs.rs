@@ -7,7 +7,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use common::{
-    Channel, IMU_CHANNEL, Layout, UNCOMPRESSED, assert_one_line_naming, info, info_error,
+    Channel, IMU_CHANNEL, Layout, UNCOMPRESSED, assert_one_line_naming, imu_db3, info, info_error,
     metadata_yaml, read, read_default, read_error, scratch, with_topic, write_mcap,
     write_simple_mcap,
 };
@@ -310,16 +310,7 @@ fn serialization_other_than_cdr_is_refused() {
     assert!(err.contains("serialization format 'ros1'"), "{err}");
 
     let db3 = dir.join("wrong.db3");
-    let conn = rusqlite::Connection::open(&db3).unwrap();
-    conn.execute_batch(
-        "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
-                             serialization_format TEXT NOT NULL);
-         CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
-                               timestamp INTEGER NOT NULL, data BLOB NOT NULL);
-         INSERT INTO topics VALUES (1, '/imu', 'sensor_msgs/msg/Imu', 'wrong_format');",
-    )
-    .unwrap();
-    drop(conn);
+    drop(imu_db3(&db3, "wrong_format"));
     let err = read_error(&db3, &ReadOptions::default());
     assert!(err.contains("serialization format 'wrong_format'"), "{err}");
     let err = info_error(&db3);
@@ -330,17 +321,9 @@ fn serialization_other_than_cdr_is_refused() {
 fn undecodable_imu_payload_names_the_message() {
     let dir = scratch("bad-payload");
     let db3 = dir.join("bad_payload.db3");
-    let conn = rusqlite::Connection::open(&db3).unwrap();
-    conn.execute_batch(
-        "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
-                             serialization_format TEXT NOT NULL);
-         CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
-                               timestamp INTEGER NOT NULL, data BLOB NOT NULL);
-         INSERT INTO topics VALUES (1, '/imu', 'sensor_msgs/msg/Imu', 'cdr');
-         INSERT INTO messages VALUES (1, 1, 5, x'0001000001000000');",
-    )
-    .unwrap();
-    drop(conn);
+    imu_db3(&db3, "cdr")
+        .execute_batch("INSERT INTO messages VALUES (1, 1, 5, x'0001000001000000');")
+        .unwrap();
     let err = read_error(&db3, &ReadOptions::default());
     assert!(
         err.contains("message 0 on '/imu' is not a valid sensor_msgs/msg/Imu"),

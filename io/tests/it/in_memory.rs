@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 use proptest::prelude::*;
 
 use crate::common::{
-    IMU_CHANNEL, Layout, assert_bit_identical, assert_one_line_naming, no_panic, scratch,
+    IMU_CHANNEL, Layout, assert_bit_identical, assert_one_line_naming, imu_db3, no_panic, scratch,
     test_series, write_mcap,
 };
 use eots_io::{ReadOptions, bag_info, bag_info_bytes, read_flight_log, read_flight_log_bytes};
@@ -48,15 +48,7 @@ fn db3_seed() -> &'static (PathBuf, Vec<u8>) {
     static SEED: OnceLock<(PathBuf, Vec<u8>)> = OnceLock::new();
     SEED.get_or_init(|| {
         let path = scratch(&format!("in-memory-db3-{}", std::process::id())).join("bag.db3");
-        let conn = rusqlite::Connection::open(&path).unwrap();
-        conn.execute_batch(
-            "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
-                                 serialization_format TEXT NOT NULL);
-             CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
-                                   timestamp INTEGER NOT NULL, data BLOB NOT NULL);
-             INSERT INTO topics VALUES (1, '/imu', 'sensor_msgs/msg/Imu', 'cdr');",
-        )
-        .unwrap();
+        let conn = imu_db3(&path, "cdr");
         let series = test_series(200, 2_000_000_000);
         for (k, &t) in series.t_ns.iter().enumerate() {
             let rates = [0, 1, 2].map(|a| series.rate_rad_s[a][k]);

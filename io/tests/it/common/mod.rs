@@ -206,6 +206,25 @@ pub fn write_simple_mcap(path: &Path, n: usize, zstd: bool) {
     write_mcap(path, &[IMU_CHANNEL], n, layout, t, |i| t(i) as u64);
 }
 
+/// A rosbag2 sqlite3 file of the two tables readers need (`topics`, `messages`), with one topic
+/// `/imu` of type `sensor_msgs/msg/Imu` serialized as `format`; the caller adds its messages.
+pub fn imu_db3(path: &Path, format: &str) -> rusqlite::Connection {
+    let conn = rusqlite::Connection::open(path).expect("create db3");
+    conn.execute_batch(
+        "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
+                             serialization_format TEXT NOT NULL);
+         CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
+                               timestamp INTEGER NOT NULL, data BLOB NOT NULL);",
+    )
+    .expect("db3 tables");
+    conn.execute(
+        "INSERT INTO topics VALUES (1, '/imu', 'sensor_msgs/msg/Imu', ?1)",
+        [format],
+    )
+    .expect("db3 topic");
+    conn
+}
+
 /// A rosbag2 metadata.yaml of the given version listing `files`; `qos_as_list` chooses the
 /// version-9 shape of `offered_qos_profiles` (a YAML list) over the older string.
 pub fn metadata_yaml(version: u32, storage: &str, files: &[&str], qos_as_list: bool) -> String {
