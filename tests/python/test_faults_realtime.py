@@ -496,8 +496,13 @@ def test_b_restarted_controller_does_not_slew_the_gimbal(tmp_path, ros_domain_id
     assert peak_rate <= baseline["max_rate_rad_s"] + 0.5, f"slewed at {peak_rate} rad/s"
     assert peak_u < TORQUE_LIMIT_NM * (1 - 1e-9), f"a command reached the limit: {peak_u}"
     assert_jitter_close(jitter, ref, "after the restart")
-    # Back within 1 s: the 2 s after that already at the fault-free jitter.
-    assert_jitter_close(first_s, ref, "1-3 s after the restart")
+    # Back within 1 s: the 2 s after that at the fault-free jitter. Measured (4 restarts): the
+    # first 0.5 s window after the restart is 5-25x the fault-free jitter, the next one up to
+    # 1.7x, from 1 s on the windows are the fault-free ones. A median of 4 windows scatters
+    # +-15 % within a fault-free run and its median +-10 % from run to run, so 20 % (or the
+    # 90th percentile) fails a recovered loop one run in five; 50 % is ~3 sigma, and a loop
+    # still in its transient, slewing or open is several times over it.
+    assert_jitter_close(first_s, ref, "1-3 s after the restart", tolerance=0.5)
 
 
 # ---- (c) ----
