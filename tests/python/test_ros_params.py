@@ -239,3 +239,36 @@ def test_fresh_parameter_clients_are_answered_at_once(tmp_path, ros_domain_id):
     slow = [round(x * 1e3, 1) for x in ours if x >= LATENCY_LIMIT_S]
     assert not slow, (f"{len(slow)} of {CLIENTS} first calls took >= "
                       f"{LATENCY_LIMIT_S * 1e3:.0f} ms: {slow}; {figures}")
+
+
+# ---- a fresh participant's first call gets its reply ----
+
+PARTICIPANTS = 40
+
+
+def test_a_fresh_participants_first_call_is_answered(tmp_path, ros_domain_id):
+    """`ros2 param get` as a new process makes it, many times: a new rclpy participant, a
+    client, the service ready, one call. The client sees the service ready once *its* side has
+    matched both topics; our response writer may not have matched the client's response reader
+    yet, and a VOLATILE writer never sends a reader what it wrote before matching it. Before the
+    server waited for that reader (vendor/ros2-client/PATCHES.md 5), 3 of 60 such first calls
+    here got no reply at all (one CI run failed on it)."""
+    from rcl_interfaces.srv import GetParameters
+    latencies = []
+    with Nodes(tmp_path, ros_domain_id) as nodes:
+        nodes.start("stabilization_controller")
+        for i in range(PARTICIPANTS):
+            with rclpy_session(ros_domain_id, node_name=f"eots_param_get_{i}") as (node, ex):
+                cli = node.create_client(GetParameters,
+                                         "/stabilization_controller/get_parameters")
+                _ready(ex, cli, nodes)
+                t0 = time.monotonic()
+                res = _call(ex, cli, GetParameters.Request(names=["pan.kp_nm_s_per_rad"]), 5.0,
+                            nodes, f"participant {i}: the first get_parameters")
+                latencies.append(time.monotonic() - t0)
+                assert len(res.values) == 1 and res.values[0].double_value == 0.27, res.values
+        nodes.assert_running("after the calls")
+    figures = {"participants": PARTICIPANTS, **_stats_ms(latencies)}
+    print("\nfirst call of a fresh participant:", json.dumps(figures))
+    slow = [round(x * 1e3, 1) for x in latencies if x >= LATENCY_LIMIT_S]
+    assert not slow, f"{len(slow)} first calls took >= {LATENCY_LIMIT_S * 1e3:.0f} ms: {slow}"
