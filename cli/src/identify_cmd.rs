@@ -14,6 +14,7 @@ use eots_core::gimbal_config::GimbalAxis;
 use eots_core::identify::{
     Experiment, ExperimentPlan, TestKind, TestRecord, identify, run_experiments,
 };
+use eots_io::{CsvLine, CsvLineError, CsvLines};
 use serde_json::json;
 
 use crate::args::ensure_parent;
@@ -75,33 +76,41 @@ struct RawRecord {
 }
 
 fn read_experiment(path: &Path) -> Result<Experiment> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let file =
+        std::fs::File::open(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let name = path.display();
     let mut kt = None;
     let mut records: Vec<RawRecord> = Vec::new();
     let mut header_seen = false;
-    // A UTF-8 byte order mark (spreadsheet tools write one) is not part of the first line.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
-    for (n, line) in text.lines().enumerate() {
-        let line_no = n + 1;
-        let line = line.trim();
-        if line.is_empty() {
-            continue;
-        }
-        if let Some(comment) = line.strip_prefix('#') {
-            if let Some(v) = comment.trim().strip_prefix("torque_constant_nm_per_a:") {
-                kt = Some(v.trim().parse::<f64>().map_err(|_| {
-                    anyhow::anyhow!(
-                        "{name}: line {line_no}: torque constant '{}' is not a number",
-                        v.trim()
-                    )
-                })?);
+    let mut lines = CsvLines::new(file);
+    loop {
+        let next = lines.next_line().map_err(|e| match e {
+            CsvLineError::Io(err) => anyhow::anyhow!("{name}: cannot read: {err}"),
+            CsvLineError::NotUtf8 { line } => {
+                anyhow::anyhow!("{name}: line {line}: not UTF-8 text")
             }
-            continue;
-        }
+        })?;
+        let Some(row) = next else { break };
+        let line_no = row.line;
+        let cells = match row.content {
+            CsvLine::Comment(comment) => {
+                if let Some(v) = comment.strip_prefix("torque_constant_nm_per_a:") {
+                    kt = Some(v.trim().parse::<f64>().map_err(|_| {
+                        anyhow::anyhow!(
+                            "{name}: line {line_no}: torque constant '{}' is not a number",
+                            v.trim()
+                        )
+                    })?);
+                }
+                continue;
+            }
+            CsvLine::Fields(cells) => cells,
+        };
         if !header_seen {
-            if line != "record,test,t_s,current_a,rate_rad_s" {
+            if cells
+                .iter()
+                .ne(["record", "test", "t_s", "current_a", "rate_rad_s"])
+            {
                 bail!(
                     "{name}: line {line_no}: expected the header 'record,test,t_s,current_a,rate_rad_s'"
                 );
@@ -109,15 +118,14 @@ fn read_experiment(path: &Path) -> Result<Experiment> {
             header_seen = true;
             continue;
         }
-        let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != 5 {
             bail!("{name}: line {line_no}: {} fields, expected 5", cells.len());
         }
         let num = |i: usize, what: &str| -> Result<f64> {
-            let v: f64 = cells[i].trim().parse().map_err(|_| {
+            let v: f64 = cells[i].parse().map_err(|_| {
                 anyhow::anyhow!(
                     "{name}: line {line_no}: {what} '{}' is not a number",
-                    cells[i]
+                    &cells[i]
                 )
             })?;
             if !v.is_finite() {
@@ -125,13 +133,13 @@ fn read_experiment(path: &Path) -> Result<Experiment> {
             }
             Ok(v)
         };
-        let record: usize = cells[0].trim().parse().map_err(|_| {
+        let record: usize = cells[0].parse().map_err(|_| {
             anyhow::anyhow!(
                 "{name}: line {line_no}: record '{}' is not an integer",
-                cells[0]
+                &cells[0]
             )
         })?;
-        let kind = match cells[1].trim() {
+        let kind = match &cells[1] {
             "sawtooth" => TestKind::Sawtooth,
             "sine" => TestKind::Sine,
             other => bail!("{name}: line {line_no}: test '{other}' is neither sawtooth nor sine"),

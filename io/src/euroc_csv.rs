@@ -2,22 +2,22 @@
 //! optionally followed by the accelerometer (ignored). Our own [`crate::write_rate_csv`]
 //! writes the first four columns.
 //!
-//! Numbers are parsed with the standard library (`i64` for the timestamp, `f64` for rates), so
+//! Lines are split by the `csv` crate ([`crate::csv_lines`], which keeps the line numbers);
+//! numbers are parsed with the standard library (`i64` for the timestamp, `f64` for rates), so
 //! a value round-trips bit for bit. A last line without its newline is refused: a cut file's
 //! last number could be cut short and still parse.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::path::Path;
 
+use csv::StringRecord;
 use eots_core::series::RateSeries;
 
+use crate::csv_lines::{CsvLine, CsvLineError, CsvLines};
 use crate::detect::io_error;
 use crate::progress::Progress;
 use crate::{ReadError, ReadErrorKind, ReadSeries};
-
-/// The UTF-8 byte order mark, which some tools write at the start of a text file.
-const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
 
 pub(crate) fn read(path: &Path, progress: &mut Progress) -> Result<ReadSeries, ReadError> {
     let file = File::open(path).map_err(|err| io_error(path, err))?;
@@ -33,51 +33,36 @@ pub(crate) fn read_from(
     progress: &mut Progress,
 ) -> Result<ReadSeries, ReadError> {
     progress.set_total(file_len);
-    let mut reader = BufReader::with_capacity(1 << 16, source);
+    let mut lines = CsvLines::new(source);
     // ~65 bytes per EuRoC row with accelerometer; a rough guess only sizes the allocation.
     let mut series = RateSeries::with_capacity(usize::try_from(file_len / 48).unwrap_or(0));
-    let mut line = Vec::new();
-    let mut line_no: u64 = 0;
-    let mut bytes_done: u64 = 0;
     let csv_error =
         |line: u64, problem: String| ReadError::new(path, ReadErrorKind::Csv { line, problem });
+    let mut rows: u64 = 0;
     loop {
-        line.clear();
-        let n = reader
-            .read_until(b'\n', &mut line)
-            .map_err(|err| io_error(path, err))?;
-        if n == 0 {
-            break;
-        }
-        line_no += 1;
-        bytes_done += n as u64;
-        // Spreadsheet tools save CSV with a UTF-8 byte order mark: it is not part of the text.
-        if line_no == 1 && line.starts_with(UTF8_BOM) {
-            line.drain(..UTF8_BOM.len());
-        }
-        if line.last() != Some(&b'\n') {
-            if line.iter().all(u8::is_ascii_whitespace) {
-                break;
-            }
+        let next = lines.next_line().map_err(|e| match e {
+            CsvLineError::Io(err) => io_error(path, err),
+            CsvLineError::NotUtf8 { line } => csv_error(line, "not UTF-8 text".to_string()),
+        })?;
+        let Some(row) = next else { break };
+        if row.unterminated {
             return Err(csv_error(
-                line_no,
+                row.line,
                 "last line has no newline: the file looks cut short (add a newline if it is complete)"
                     .to_string(),
             ));
         }
-        let text = std::str::from_utf8(&line)
-            .map_err(|_| csv_error(line_no, "not UTF-8 text".to_string()))?
-            .trim();
-        if text.is_empty() || text.starts_with('#') {
+        let CsvLine::Fields(fields) = row.content else {
             continue;
-        }
-        let (t_ns, xyz) = parse_row(text).map_err(|problem| csv_error(line_no, problem))?;
+        };
+        let (t_ns, xyz) = parse_row(fields).map_err(|problem| csv_error(row.line, problem))?;
         series.push(t_ns, xyz);
-        if line_no.is_multiple_of(4096) {
-            progress.update(bytes_done);
+        rows += 1;
+        if rows.is_multiple_of(4096) {
+            progress.update(lines.bytes_read());
         }
     }
-    progress.update(bytes_done);
+    progress.update(lines.bytes_read());
     if series.is_empty() {
         return Err(ReadError::new(
             path,
@@ -94,13 +79,13 @@ pub(crate) fn read_from(
     })
 }
 
-fn parse_row(text: &str) -> Result<(i64, [f64; 3]), String> {
-    let mut fields = text.split(',').map(str::trim);
+fn parse_row(fields: &StringRecord) -> Result<(i64, [f64; 3]), String> {
+    let mut cells = fields.iter();
     let mut next = |what: &str| {
-        fields.next().ok_or_else(|| {
+        cells.next().ok_or_else(|| {
             format!(
                 "too few columns ({} found, at least 4 needed: timestamp [ns], w_x, w_y, w_z [rad/s]); missing {what}",
-                text.split(',').count()
+                fields.len()
             )
         })
     };

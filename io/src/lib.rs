@@ -37,6 +37,7 @@
 
 mod bag_resume;
 mod bag_writer;
+mod csv_lines;
 mod csv_writer;
 mod detect;
 mod error;
@@ -68,6 +69,7 @@ pub use bag_writer::{
     TopicSummary,
 };
 pub use bag_writer::{EarlierFile, EarlierTopic, Resumption};
+pub use csv_lines::{CsvLine, CsvLineError, CsvLines, NumberedLine};
 pub use csv_writer::write_rate_csv;
 pub use detect::detect_format;
 pub use error::{ReadError, ReadErrorKind, WriteError};

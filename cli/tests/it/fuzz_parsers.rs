@@ -1,40 +1,36 @@
-//! Seeded mutation fuzzing of the parsers behind `eots` and the nodes that take more than one
-//! file's bytes (bag directories, recovery) or text (profiles, gimbal configs, node parameters,
-//! ROS arguments, launch configs): no input may panic, hang or give an error that is not one
-//! line. The single-file readers (MCAP, sqlite3, ULog, CSV) are property-tested over bytes in
-//! memory instead, in `io/tests/it/in_memory.rs`.
+//! Property tests of the parsers behind `eots` and the nodes that take more than one file's
+//! bytes (bag directories, recovery) or text (profiles, gimbal configs, node parameters, ROS
+//! arguments, launch configs): no input may panic or give an error that is not one line, and a
+//! refusal names the file. The single-file readers (MCAP, sqlite3, ULog, CSV) are
+//! property-tested over bytes in memory in `io/tests/it/in_memory.rs`.
 //!
 //! Each parser gets valid seed inputs (written here with `eots_io` and the test helpers, plus the
-//! real third-party files of `../shared/data` when present), mutated at random: bit flips, byte
-//! and integer overwrites, truncation, insertion, deletion, chunk duplication, splicing of two
-//! inputs, and for text formats numeric tokens replaced by NaN/inf/1e308/-0/huge integers and
-//! lines deleted, duplicated or swapped. Everything runs in-process inside `catch_unwind`, except
-//! the launch config, which goes through `eots launch --check` (a process per input, so fewer).
+//! real third-party files of `../shared/data` when present), each read once as it is, then with
+//! 1-4 edits drawn by [proptest](https://docs.rs/proptest): bit flips, byte and integer
+//! overwrites, truncation, insertion, deletion, chunk duplication, splicing with another seed,
+//! and for text formats numbers replaced by NaN/inf/1e308/-0/huge integers and lines deleted,
+//! duplicated or swapped. A failure is shrunk to the fewest and smallest edits and printed with
+//! the seed it edits. The launch config goes through `eots launch --check` (a process per case,
+//! so fewer cases); everything else runs in-process.
 //!
 //! ```sh
-//! cargo test -p eots-cli --test fuzz_parsers -- --nocapture       # the default, well under 60 s
-//! EOTS_FUZZ_INPUTS=100000 cargo test --release -p eots-cli --test fuzz_parsers -- --nocapture
-//! EOTS_FUZZ_SECONDS=240 cargo test --release -p eots-cli --test fuzz_parsers -- --nocapture
+//! cargo nextest run -p eots-cli -E 'test(/^fuzz_parsers::/)' --no-capture   # well under 60 s
+//! PROPTEST_CASES=100000 cargo nextest run --release -p eots-cli -E 'test(/^fuzz_parsers::/)'
 //! ```
 //!
-//! `EOTS_FUZZ_INPUTS` is the number of inputs per parser, `EOTS_FUZZ_SECONDS` a time budget per
-//! parser instead (inputs unbounded), `EOTS_FUZZ_SEED` shifts every parser's fixed seed. Each
-//! parser prints its inputs, refusals, acceptances and duration. An input that panics, hangs
-//! (`EOTS_FUZZ_HANG_S`, default 120 s: then the process aborts) or gives a multi-line error is
-//! saved under `/tmp/fuzz-findings/` and fails the test. Inputs slower than `EOTS_FUZZ_SLOW_S`
-//! (default 5 s) are saved under `/tmp/fuzz-findings/slow/` and listed. Panics of a third-party
-//! parser that `eots_io` catches at its boundary (for the user an error, exit 2) are counted and
-//! saved under `/tmp/fuzz-findings/caught/`, not failed.
+//! `PROPTEST_CASES` is the number of cases per parser (each has its own default), and
+//! `EOTS_FUZZ_SEED` shifts every parser's fixed seed (the runs are deterministic otherwise).
+//! Each parser prints its cases, refusals, acceptances and duration. A hang is ended by
+//! nextest's `slow-timeout` (`.config/nextest.toml`). Panics of a third-party parser that
+//! `eots_io` catches at its boundary (for the user an error, exit 2) are counted, not failed.
 
 use crate::common;
 
+use std::cell::{Cell, RefCell};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use common::inputs::{
@@ -44,13 +40,12 @@ use eots_io::{ChunkCompression, ReadErrorKind, ReadOptions, StampSource};
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::{RosMessage, encode_cdr};
 use eots_testkit::{scratch_dir, shared_file, workspace_root};
-use rand::RngExt;
-use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::SeedableRng;
+use proptest::collection::vec;
+use proptest::prelude::*;
+use proptest::sample::select;
+use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
-const FINDINGS: &str = "/tmp/fuzz-findings";
-
-// --- mutation ---------------------------------------------------------------------------------
+// --- edits ------------------------------------------------------------------------------------
 
 /// Replacements for a numeric token of a text format.
 const NUMBERS: &[&str] = &[
@@ -99,8 +94,114 @@ const INTEGERS: &[u64] = &[
     u64::MAX,
 ];
 
-fn below(rng: &mut ChaCha8Rng, n: usize) -> usize {
-    if n == 0 { 0 } else { rng.random_range(0..n) }
+/// One edit of an input. Positions are taken modulo the length at the time it is applied, so
+/// every edit applies to every input and shrinks towards the start.
+#[derive(Debug, Clone)]
+enum Edit {
+    FlipBit {
+        at: usize,
+        bit: u8,
+    },
+    Overwrite {
+        at: usize,
+        byte: u8,
+    },
+    Truncate {
+        at: usize,
+    },
+    Insert {
+        at: usize,
+        bytes: Vec<u8>,
+    },
+    /// A chunk copied in somewhere else.
+    Duplicate {
+        from: usize,
+        len: usize,
+        at: usize,
+    },
+    /// Our head, another seed's tail.
+    Splice {
+        other: usize,
+        head: usize,
+        tail: usize,
+    },
+    /// An integer field overwritten with an edge value.
+    Integer {
+        at: usize,
+        width: usize,
+        value: u64,
+        big_endian: bool,
+    },
+    Delete {
+        at: usize,
+        len: usize,
+    },
+    /// Many bits flipped in a 32-byte window (a damaged sector).
+    Smash {
+        at: usize,
+        xor: Vec<u8>,
+    },
+    /// A number of a text format replaced.
+    Number {
+        token: usize,
+        with: &'static str,
+    },
+    DeleteLine {
+        line: usize,
+    },
+    DuplicateLine {
+        line: usize,
+    },
+    SwapLines {
+        a: usize,
+        b: usize,
+    },
+}
+
+fn edit(text: bool) -> BoxedStrategy<Edit> {
+    let byte = prop_oneof![select(BYTES), any::<u8>()];
+    let inserted = if text {
+        vec(select(BYTES), 1..=64).boxed()
+    } else {
+        vec(any::<u8>(), 1..=64).boxed()
+    };
+    let binary = prop_oneof![
+        (any::<usize>(), 0u8..8).prop_map(|(at, bit)| Edit::FlipBit { at, bit }),
+        (any::<usize>(), byte).prop_map(|(at, byte)| Edit::Overwrite { at, byte }),
+        any::<usize>().prop_map(|at| Edit::Truncate { at }),
+        (any::<usize>(), inserted).prop_map(|(at, bytes)| Edit::Insert { at, bytes }),
+        (any::<usize>(), 1usize..=4096, any::<usize>())
+            .prop_map(|(from, len, at)| Edit::Duplicate { from, len, at }),
+        (any::<usize>(), any::<usize>(), any::<usize>())
+            .prop_map(|(other, head, tail)| Edit::Splice { other, head, tail }),
+        (
+            any::<usize>(),
+            select(vec![2usize, 4, 8]),
+            select(INTEGERS),
+            proptest::bool::weighted(0.2)
+        )
+            .prop_map(|(at, width, value, big_endian)| Edit::Integer {
+                at,
+                width,
+                value,
+                big_endian
+            }),
+        (any::<usize>(), 1usize..=256).prop_map(|(at, len)| Edit::Delete { at, len }),
+        (any::<usize>(), vec(any::<u8>(), 32)).prop_map(|(at, xor)| Edit::Smash { at, xor }),
+    ];
+    if !text {
+        return binary.boxed();
+    }
+    prop_oneof![
+        9 => binary,
+        1 => (any::<usize>(), select(NUMBERS)).prop_map(|(token, with)| Edit::Number { token, with }),
+        1 => prop_oneof![
+            any::<usize>().prop_map(|line| Edit::DeleteLine { line }),
+            any::<usize>().prop_map(|line| Edit::DuplicateLine { line }),
+            (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::SwapLines { a, b }),
+        ],
+    ]
+    .boxed()
 }
 
 /// Byte ranges of the numbers in `text` (digits with sign, point, exponent).
@@ -129,142 +230,109 @@ fn numeric_tokens(text: &[u8]) -> Vec<(usize, usize)> {
     out
 }
 
-fn line_starts(text: &[u8]) -> Vec<usize> {
-    let mut starts = vec![0];
-    starts.extend(
-        text.iter()
-            .enumerate()
-            .filter(|(_, b)| **b == b'\n')
-            .map(|(i, _)| i + 1)
-            .filter(|&i| i < text.len()),
-    );
-    starts
-}
-
-/// One to four stacked mutations of `input`; `pool` holds the inputs to splice with.
-fn mutate(
-    rng: &mut ChaCha8Rng,
-    input: &[u8],
-    pool: &[Vec<u8>],
-    text: bool,
-    max_len: usize,
-) -> Vec<u8> {
-    let mut out = input.to_vec();
-    for _ in 0..rng.random_range(1..=4) {
-        let kinds = if text { 11 } else { 9 };
-        match rng.random_range(0..kinds) {
-            0 if !out.is_empty() => {
-                let i = below(rng, out.len());
-                out[i] ^= 1 << rng.random_range(0..8);
-            }
-            1 if !out.is_empty() => {
-                let i = below(rng, out.len());
-                out[i] = if rng.random_bool(0.5) {
-                    BYTES[below(rng, BYTES.len())]
-                } else {
-                    rng.random()
-                };
-            }
-            2 => {
-                let at = below(rng, out.len() + 1);
-                out.truncate(at);
-            }
-            3 => {
-                let at = below(rng, out.len() + 1);
-                let n = rng.random_range(1..=64);
-                let bytes: Vec<u8> = (0..n)
-                    .map(|_| {
-                        if text {
-                            BYTES[below(rng, BYTES.len())]
-                        } else {
-                            rng.random()
-                        }
-                    })
-                    .collect();
-                out.splice(at..at, bytes);
-            }
-            4 if !out.is_empty() => {
-                // Duplicate a chunk somewhere else.
-                let a = below(rng, out.len());
-                let len = 1 + below(rng, (out.len() - a).min(4096));
-                let chunk = out[a..a + len].to_vec();
-                let at = below(rng, out.len() + 1);
-                out.splice(at..at, chunk);
-            }
-            5 if !pool.is_empty() => {
-                // Splice: our head, another input's tail.
-                let other = &pool[below(rng, pool.len())];
-                let a = below(rng, out.len() + 1);
-                let b = below(rng, other.len() + 1);
-                out.truncate(a);
-                out.extend_from_slice(&other[b..]);
-            }
-            6 if out.len() >= 8 => {
-                // An integer field overwritten with an edge value, little- or big-endian.
-                let width = [2usize, 4, 8][below(rng, 3)];
-                let at = below(rng, out.len() - width + 1);
-                let v = INTEGERS[below(rng, INTEGERS.len())];
-                let bytes = if rng.random_bool(0.8) {
-                    v.to_le_bytes()
-                } else {
-                    v.to_be_bytes()
-                };
-                out[at..at + width].copy_from_slice(&bytes[..width]);
-            }
-            7 if !out.is_empty() => {
-                let a = below(rng, out.len());
-                let len = 1 + below(rng, (out.len() - a).min(256));
-                out.drain(a..a + len);
-            }
-            8 if !out.is_empty() => {
-                // Many bit flips in a window (a damaged sector).
-                let a = below(rng, out.len());
-                for i in a..(a + 32).min(out.len()) {
-                    if rng.random_bool(0.3) {
-                        out[i] ^= rng.random::<u8>();
-                    }
-                }
-            }
-            9 => {
-                let tokens = numeric_tokens(&out);
-                if !tokens.is_empty() {
-                    let (a, b) = tokens[below(rng, tokens.len())];
-                    let new = NUMBERS[below(rng, NUMBERS.len())].as_bytes().to_vec();
-                    out.splice(a..b, new);
-                }
-            }
-            10 => {
-                let starts = line_starts(&out);
-                let pick = |rng: &mut ChaCha8Rng| {
-                    let k = below(rng, starts.len());
-                    let end = starts.get(k + 1).copied().unwrap_or(out.len());
-                    (starts[k], end)
-                };
-                let (a, b) = pick(rng);
-                match rng.random_range(0..3) {
-                    0 => {
-                        out.drain(a..b);
-                    }
-                    1 => {
-                        let line = out[a..b].to_vec();
-                        out.splice(a..a, line);
-                    }
-                    _ => {
-                        let (c, d) = pick(rng);
-                        if b <= c {
-                            let first = out[a..b].to_vec();
-                            let second = out[c..d].to_vec();
-                            out.splice(c..d, first);
-                            out.splice(a..b, second);
-                        }
-                    }
-                }
-            }
-            _ => {}
+/// (start, end) byte range of each line, its newline included.
+fn line_ranges(text: &[u8]) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for (i, b) in text.iter().enumerate() {
+        if *b == b'\n' {
+            out.push((start, i + 1));
+            start = i + 1;
         }
     }
-    out.truncate(max_len);
+    if start < text.len() {
+        out.push((start, text.len()));
+    }
     out
+}
+
+fn apply(out: &mut Vec<u8>, edit: &Edit, pool: &[Vec<u8>]) {
+    let n = out.len();
+    let at = |i: usize| if n == 0 { 0 } else { i % n };
+    let gap = |i: usize| i % (n + 1);
+    match edit {
+        Edit::FlipBit { at: i, bit } if n > 0 => out[at(*i)] ^= 1 << bit,
+        Edit::Overwrite { at: i, byte } if n > 0 => out[at(*i)] = *byte,
+        Edit::Truncate { at: i } => out.truncate(gap(*i)),
+        Edit::Insert { at: i, bytes } => {
+            let i = gap(*i);
+            out.splice(i..i, bytes.iter().copied());
+        }
+        Edit::Duplicate { from, len, at: i } if n > 0 => {
+            let a = at(*from);
+            let chunk = out[a..(a + len).min(n)].to_vec();
+            let i = gap(*i);
+            out.splice(i..i, chunk);
+        }
+        Edit::Splice { other, head, tail } if !pool.is_empty() => {
+            let other = &pool[other % pool.len()];
+            out.truncate(gap(*head));
+            out.extend_from_slice(&other[tail % (other.len() + 1)..]);
+        }
+        Edit::Integer {
+            at: i,
+            width,
+            value,
+            big_endian,
+        } if n >= *width => {
+            let i = i % (n - width + 1);
+            let bytes = if *big_endian {
+                value.to_be_bytes()
+            } else {
+                value.to_le_bytes()
+            };
+            let bytes = if *big_endian {
+                &bytes[8 - width..]
+            } else {
+                &bytes[..*width]
+            };
+            out[i..i + width].copy_from_slice(bytes);
+        }
+        Edit::Delete { at: i, len } if n > 0 => {
+            let a = at(*i);
+            out.drain(a..(a + len).min(n));
+        }
+        Edit::Smash { at: i, xor } if n > 0 => {
+            let a = at(*i);
+            for (b, x) in out[a..].iter_mut().zip(xor) {
+                *b ^= x;
+            }
+        }
+        Edit::Number { token, with } => {
+            let tokens = numeric_tokens(out);
+            if !tokens.is_empty() {
+                let (a, b) = tokens[token % tokens.len()];
+                out.splice(a..b, with.bytes());
+            }
+        }
+        Edit::DeleteLine { line } | Edit::DuplicateLine { line } => {
+            let lines = line_ranges(out);
+            if let Some(&(a, b)) = lines.get(line % lines.len().max(1)) {
+                if matches!(edit, Edit::DeleteLine { .. }) {
+                    out.drain(a..b);
+                } else {
+                    let copy = out[a..b].to_vec();
+                    out.splice(a..a, copy);
+                }
+            }
+        }
+        Edit::SwapLines { a, b } => {
+            let lines = line_ranges(out);
+            if lines.len() >= 2 {
+                let (x, y) = (a % lines.len(), b % lines.len());
+                let (first, second) = (lines[x.min(y)], lines[x.max(y)]);
+                if first != second {
+                    let (one, two) = (
+                        out[first.0..first.1].to_vec(),
+                        out[second.0..second.1].to_vec(),
+                    );
+                    out.splice(second.0..second.1, one);
+                    out.splice(first.0..first.1, two);
+                }
+            }
+        }
+        _ => {}
+    }
 }
 
 // --- the harness ------------------------------------------------------------------------------
@@ -277,244 +345,113 @@ enum Outcome {
     /// A third-party parser panicked and `eots_io` turned it into this error.
     CaughtPanic(String),
     /// An error that spans lines only because it quotes part of the input holding a line break
-    /// (an argument or file name): reported as its own kind of finding.
+    /// (an argument or file name): a finding of its own kind.
     RefusedEchoingInput(String),
 }
 
-/// How many inputs, or for how long.
-enum Budget {
-    Inputs(u64),
-    Seconds(f64),
-}
-
-fn budget(default_inputs: u64) -> Budget {
-    let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-    if let Some(s) = env("EOTS_FUZZ_SECONDS") {
-        return Budget::Seconds(s.parse().expect("EOTS_FUZZ_SECONDS is a number of seconds"));
-    }
-    match env("EOTS_FUZZ_INPUTS") {
-        Some(n) => Budget::Inputs(n.parse().expect("EOTS_FUZZ_INPUTS is a count")),
-        None => Budget::Inputs(default_inputs),
-    }
-}
-
-fn save(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
-    std::fs::create_dir_all(dir).expect("create the findings folder");
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).expect("save a reproducer");
-    p
-}
-
-/// Aborts the process, saving the input, when one input runs longer than `EOTS_FUZZ_HANG_S`.
-struct Watchdog {
-    current: Arc<Mutex<(Instant, Vec<u8>)>>,
-    done: Arc<AtomicBool>,
-}
-
-impl Watchdog {
-    fn start(parser: &'static str) -> Watchdog {
-        let limit = std::env::var("EOTS_FUZZ_HANG_S")
-            .ok()
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(120.0);
-        let current = Arc::new(Mutex::new((Instant::now(), Vec::new())));
-        let done = Arc::new(AtomicBool::new(false));
-        let (c, d) = (Arc::clone(&current), Arc::clone(&done));
-        std::thread::spawn(move || {
-            while !d.load(Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(500));
-                let guard = c.lock().unwrap_or_else(|e| e.into_inner());
-                if guard.0.elapsed().as_secs_f64() > limit {
-                    let p = save(Path::new(FINDINGS), &format!("{parser}-hang.bin"), &guard.1);
-                    eprintln!(
-                        "FUZZ HANG: {parser} ran over {limit} s on one input, saved to {}; aborting",
-                        p.display()
-                    );
-                    std::process::abort();
-                }
-            }
-        });
-        Watchdog { current, done }
-    }
-
-    fn begin(&self, input: &[u8]) {
-        let mut guard = self.current.lock().unwrap_or_else(|e| e.into_inner());
-        guard.0 = Instant::now();
-        guard.1.clear();
-        guard.1.extend_from_slice(input);
+/// What must hold of every outcome; `names` is text every refusal must contain (the file the
+/// user gave), if any.
+fn check(outcome: &Outcome, names: Option<&str>) -> Result<(), String> {
+    match outcome {
+        Outcome::Accepted => Ok(()),
+        Outcome::RefusedEchoingInput(msg) => Err(format!(
+            "error not on one line (it quotes an input holding a line break): {msg:?}"
+        )),
+        Outcome::Refused(msg) | Outcome::CaughtPanic(msg)
+            if msg.trim().is_empty() || msg.contains(['\n', '\r']) =>
+        {
+            Err(format!("error not on one line: {msg:?}"))
+        }
+        Outcome::Refused(msg) => match names {
+            Some(n) if !msg.contains(n) => Err(format!("error not naming {n}: {msg:?}")),
+            _ => Ok(()),
+        },
+        Outcome::CaughtPanic(_) => Ok(()),
     }
 }
 
-impl Drop for Watchdog {
-    fn drop(&mut self) {
-        self.done.store(true, Ordering::Relaxed);
-    }
-}
-
-/// Runs `parse` on mutations of `seeds` and fails on any panic, hang or multi-line error.
-/// `names` is text every refusal must contain (the file the user gave), if any.
+/// Runs `parse` on every seed as it is, then on `default_cases` (or `PROPTEST_CASES`) edited
+/// seeds drawn from a fixed seed, and fails on any panic, multi-line error or refusal not
+/// naming the file, printing the shrunk edits.
 fn fuzz(
     parser: &'static str,
     seed: u64,
     seeds: Vec<Vec<u8>>,
     text: bool,
-    default_inputs: u64,
+    default_cases: u32,
     names: Option<&str>,
-    mut parse: impl FnMut(&[u8]) -> Outcome,
+    parse: impl FnMut(&[u8]) -> Outcome,
 ) {
     static QUIET: std::sync::Once = std::sync::Once::new();
     QUIET.call_once(eots_io::silence_parser_panics);
     assert!(!seeds.is_empty(), "{parser}: no seeds");
+    let started = Instant::now();
+    let parse = RefCell::new(parse);
+    for (k, s) in seeds.iter().enumerate() {
+        if let Err(e) = check(&(parse.borrow_mut())(s), names) {
+            panic!("{parser}: seed {k} as it is: {e}");
+        }
+    }
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default_cases);
     let seed = seed
         ^ std::env::var("EOTS_FUZZ_SEED")
             .ok()
             .and_then(|v| v.parse::<u64>().ok())
             .unwrap_or(0);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng_seed = [0u8; 32];
+    rng_seed[..8].copy_from_slice(&seed.to_le_bytes());
+    let mut runner = TestRunner::new_with_rng(
+        Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        },
+        TestRng::from_seed(RngAlgorithm::ChaCha, &rng_seed),
+    );
     let max_len = 2 * seeds.iter().map(Vec::len).max().unwrap_or(0) + 4096;
-    let budget = budget(default_inputs);
-    let watchdog = Watchdog::start(parser);
-    // Inputs slower than this are saved and listed (not failed): a hang shows as one first.
-    let slow_s = std::env::var("EOTS_FUZZ_SLOW_S")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-        .unwrap_or(5.0);
-    let started = Instant::now();
-    let (mut inputs, mut accepted, mut refused, mut caught) = (0u64, 0u64, 0u64, 0u64);
-    let mut slowest = (Duration::ZERO, 0u64);
-    let mut findings: BTreeMap<&str, (u64, Vec<String>)> = BTreeMap::new();
-    let mut caught_kinds: BTreeMap<String, u64> = BTreeMap::new();
-    loop {
-        let more = match budget {
-            Budget::Inputs(n) => inputs < n,
-            Budget::Seconds(s) => started.elapsed().as_secs_f64() < s,
-        };
-        if !more {
-            break;
+    let (accepted, refused, caught) = (Cell::new(0u64), Cell::new(0u64), Cell::new(0u64));
+    let slowest = Cell::new(Duration::ZERO);
+    let strategy = (0..seeds.len(), vec(edit(text), 1..=4));
+    let result = runner.run(&strategy, |(k, edits)| {
+        let mut input = seeds[k].clone();
+        for e in &edits {
+            apply(&mut input, e, &seeds);
         }
-        // Every seed once as it is, then mutations.
-        let input = match seeds.get(inputs as usize) {
-            Some(s) => s.clone(),
-            None => {
-                let base = &seeds[below(&mut rng, seeds.len())];
-                mutate(&mut rng, base, &seeds, text, max_len)
-            }
-        };
-        watchdog.begin(&input);
+        input.truncate(max_len);
         let t = Instant::now();
-        let outcome = catch_unwind(AssertUnwindSafe(|| parse(&input)));
-        let took = t.elapsed();
-        if took > slowest.0 {
-            slowest = (took, inputs);
+        let outcome = (parse.borrow_mut())(&input);
+        slowest.set(slowest.get().max(t.elapsed()));
+        match &outcome {
+            Outcome::Accepted => accepted.set(accepted.get() + 1),
+            Outcome::CaughtPanic(_) => {
+                caught.set(caught.get() + 1);
+                refused.set(refused.get() + 1)
+            }
+            _ => refused.set(refused.get() + 1),
         }
-        if took.as_secs_f64() > slow_s {
-            let p = save(
-                &Path::new(FINDINGS).join("slow"),
-                &format!("{parser}-{seed}-{inputs}.bin"),
-                &input,
-            );
-            println!(
-                "fuzz {parser}: input {inputs} took {:.1} s ({})",
-                took.as_secs_f64(),
-                p.display()
-            );
-        }
-        let problem = match outcome {
-            Err(payload) => {
-                let text = payload
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default();
-                Some(("panic", text))
-            }
-            Ok(Outcome::Accepted) => {
-                accepted += 1;
-                None
-            }
-            Ok(Outcome::RefusedEchoingInput(msg)) => {
-                refused += 1;
-                Some((
-                    "error not on one line (it quotes an input holding a line break)",
-                    format!("{msg:?}"),
-                ))
-            }
-            Ok(Outcome::Refused(msg)) | Ok(Outcome::CaughtPanic(msg))
-                if msg.trim().is_empty() || msg.contains(['\n', '\r']) =>
-            {
-                refused += 1;
-                Some(("error not on one line", format!("{msg:?}")))
-            }
-            Ok(Outcome::Refused(msg)) => {
-                refused += 1;
-                match names {
-                    Some(n) if !msg.contains(n) => Some(("error not naming the file", msg)),
-                    _ => None,
-                }
-            }
-            Ok(Outcome::CaughtPanic(msg)) => {
-                refused += 1;
-                caught += 1;
-                // One reproducer per distinct panic message (its end: the path varies).
-                let key: String = msg.chars().rev().take(80).collect::<String>();
-                let n = caught_kinds.entry(key).or_insert(0);
-                *n += 1;
-                if *n == 1 {
-                    let p = save(
-                        &Path::new(FINDINGS).join("caught"),
-                        &format!("{parser}-{seed}-{inputs}.bin"),
-                        &input,
-                    );
-                    println!(
-                        "fuzz {parser}: caught dependency panic on input {inputs} ({}): {msg}",
-                        p.display()
-                    );
-                }
-                None
-            }
-        };
-        if let Some((kind, detail)) = problem {
-            // Every finding counted, the first few of each kind saved and listed.
-            let n = findings.entry(kind).or_default();
-            n.0 += 1;
-            if n.1.len() < 5 {
-                let p = save(
-                    Path::new(FINDINGS),
-                    &format!("{parser}-{seed}-{inputs}.bin"),
-                    &input,
-                );
-                n.1.push(format!("input {inputs} ({}): {detail}", p.display()));
-            }
-        }
-        inputs += 1;
-    }
-    drop(watchdog);
+        check(&outcome, names).map_err(TestCaseError::fail)
+    });
     println!(
-        "fuzz {parser}: {inputs} inputs in {:.1} s ({} build): {accepted} accepted, {refused} refused ({caught} of them caught dependency panics), slowest {:.0} ms (input {}), seed {seed}, {} seeds",
+        "fuzz {parser}: {} seeds + {} of {cases} cases in {:.1} s ({} build): {} accepted, {} refused ({} of them caught dependency panics), slowest {:.0} ms, seed {seed}",
+        seeds.len(),
+        accepted.get() + refused.get(),
         started.elapsed().as_secs_f64(),
         if cfg!(debug_assertions) {
             "debug"
         } else {
             "release"
         },
-        slowest.0.as_secs_f64() * 1e3,
-        slowest.1,
-        seeds.len(),
+        accepted.get(),
+        refused.get(),
+        caught.get(),
+        slowest.get().as_secs_f64() * 1e3,
     );
-    let report: Vec<String> = findings
-        .iter()
-        .map(|(kind, (n, examples))| {
-            format!("{n} inputs: {kind}, e.g.\n  {}", examples.join("\n  "))
-        })
-        .collect();
-    for line in &report {
-        println!("fuzz {parser}: FINDING {line}");
+    if let Err(e) = result {
+        panic!("{parser} (seed {seed}): {e}");
     }
-    assert!(
-        findings.is_empty(),
-        "{parser}: findings:\n{}",
-        report.join("\n")
-    );
 }
 
 /// The outcome of an `eots_io` read, followed (when it succeeds) by the sampling checks every
@@ -734,8 +671,6 @@ fn fuzz_bag_directory_metadata() {
         }
     });
 }
-
-// --- CSV and ULog -----------------------------------------------------------------------------
 
 // --- YAML files: profile, gimbal config, node parameters --------------------------------------
 
