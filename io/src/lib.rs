@@ -55,13 +55,14 @@ mod recover;
 mod rosbag2_metadata;
 mod sqlite_storage;
 mod storage;
+mod storage_open;
 mod ulog;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use eots_core::series::RateSeries;
-use storage::StorageBytes;
+use storage_open::{StorageBytes, open_storage};
 
 pub use bag_resume::earlier_files;
 pub use bag_writer::{
@@ -223,7 +224,7 @@ pub fn read_flight_log(
             let files = storage_files(path, format)?;
             let mut opened = files
                 .iter()
-                .map(|f| storage::open_storage(f.kind, StorageBytes::File(&f.path)))
+                .map(|f| open_storage(f.kind, StorageBytes::File(&f.path)))
                 .collect::<Result<Vec<_>, _>>()?;
             imu_topic::read_bag(path, &mut opened, opts, &mut progress)?
         }
@@ -247,7 +248,7 @@ pub fn read_flight_log_bytes(
     let mut progress = progress::Progress::new(&mut quiet);
     let read = match format {
         InputFormat::Mcap | InputFormat::Sqlite3 => {
-            let mut opened = vec![storage::open_storage(
+            let mut opened = vec![open_storage(
                 storage_kind(format),
                 StorageBytes::Memory { name, data: bytes },
             )?];
@@ -282,7 +283,7 @@ pub fn bag_info(path: &Path) -> Result<BagInfo, ReadError> {
     let files = storage_files(path, format)?;
     let mut parts = Vec::with_capacity(files.len());
     for f in &files {
-        parts.push(storage::open_storage(f.kind, StorageBytes::File(&f.path))?.info()?);
+        parts.push(open_storage(f.kind, StorageBytes::File(&f.path))?.info()?);
     }
     Ok(BagInfo::of_parts(
         path,
@@ -298,7 +299,7 @@ pub fn bag_info_bytes(name: &Path, bytes: &[u8]) -> Result<BagInfo, ReadError> {
     if matches!(format, InputFormat::EurocCsv | InputFormat::Ulog) {
         return Err(ReadError::new(name, ReadErrorKind::NotABag { format }));
     }
-    let part = storage::open_storage(
+    let part = open_storage(
         storage_kind(format),
         StorageBytes::Memory { name, data: bytes },
     )?

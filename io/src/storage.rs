@@ -6,10 +6,8 @@ use std::path::Path;
 
 use eots_msgs::sensor_msgs::Imu;
 
-use crate::mcap_storage::McapStorage;
 use crate::progress::Progress;
-use crate::sqlite_storage::SqliteStorage;
-use crate::{ReadError, ReadErrorKind, StorageKind, TopicInfo};
+use crate::{ReadError, ReadErrorKind, TopicInfo};
 
 /// The serialization format ROS 2 RMWs write; the only one we decode.
 pub(crate) const CDR: &str = "cdr";
@@ -90,34 +88,4 @@ pub(crate) trait StorageReader {
     /// Counts every message per topic, reading each one (so damage anywhere is found), like
     /// `ros2 bag info`. Refuses a topic that is not CDR.
     fn info(&mut self) -> Result<StorageInfo, ReadError>;
-}
-
-/// Where a storage file's bytes are.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum StorageBytes<'a> {
-    File(&'a Path),
-    /// Bytes in memory, named for errors.
-    Memory {
-        name: &'a Path,
-        data: &'a [u8],
-    },
-}
-
-/// Opens a storage file of `kind`.
-pub(crate) fn open_storage<'a>(
-    kind: StorageKind,
-    bytes: StorageBytes<'a>,
-) -> Result<Box<dyn StorageReader + 'a>, ReadError> {
-    Ok(match (kind, bytes) {
-        (StorageKind::Mcap, StorageBytes::File(path)) => Box::new(McapStorage::open(path)?),
-        (StorageKind::Mcap, StorageBytes::Memory { name, data }) => Box::new(McapStorage::new(
-            name,
-            std::io::Cursor::new(data),
-            data.len() as u64,
-        )),
-        (StorageKind::Sqlite3, StorageBytes::File(path)) => Box::new(SqliteStorage::open(path)?),
-        (StorageKind::Sqlite3, StorageBytes::Memory { name, data }) => {
-            Box::new(SqliteStorage::from_bytes(name, data)?)
-        }
-    })
 }
