@@ -1,6 +1,16 @@
 //! Identification of an axis from motor experiments (paper §2.4, Eqs. 4-5 and parameter
 //! estimation), and the experiments themselves run on a simulated plant.
 //!
+//! Two kinds of experiment:
+//! - a motor experiment file (currents and rates, `eots identify EXPERIMENT.csv`), fitted by
+//!   [`identify`] as below;
+//! - a bench experiment run through the node suite's topics ([`sequencer`]: rest, breakaway
+//!   ramps, sines, constant-rate holds, with safety limits), fitted by
+//!   [`fit_bench_experiment`], and run in process on a simulated axis by
+//!   [`run_on_simulated_axis`].
+//!
+//! For the motor experiment file:
+//!
 //! - **Inertia** (Eq. 4): a sinusoidal current well above the friction corner; the rate follows
 //!   `|ω/T_m| = 1/|J jω + c| ≈ 1/(J ω)`, so `J = T / (|ω| · ω)` per test frequency.
 //! - **Static friction** (Eq. 5): a slow sawtooth current; the breakaway current (the moment the
@@ -8,6 +18,15 @@
 //!   constant, the largest over the repetitions.
 //! - **Viscous (and Coulomb) friction** by least squares on the sine records with J known:
 //!   `T_m − J ω̇ = c·ω + F_c·sgn(ω)`.
+
+mod bench_fit;
+mod bench_sim;
+pub mod sequencer;
+
+pub use bench_fit::{
+    AxisFit, BREAKAWAY_ANGLE_RAD, Durations, FitDetails, HoldFit, SineFit, fit_bench_experiment,
+};
+pub use bench_sim::{SimulatedRun, run_on_simulated_axis};
 
 use std::f64::consts::TAU;
 
