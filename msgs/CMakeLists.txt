@@ -10,6 +10,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/IdentificationSample.msg"
   "msg/LosError.msg"
   "msg/LosStatistics.msg"
   "msg/PsdFrame.msg"

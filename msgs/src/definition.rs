@@ -61,6 +61,10 @@ const KNOWN: &[(&str, &str)] = &[
         include_str!("../definitions/px4_msgs/msg/VehicleAngularVelocity.msg"),
     ),
     // Our own package: the files colcon builds, not copies.
+    (
+        "eots_msgs/IdentificationSample",
+        include_str!("../msg/IdentificationSample.msg"),
+    ),
     ("eots_msgs/LosError", include_str!("../msg/LosError.msg")),
     (
         "eots_msgs/LosStatistics",

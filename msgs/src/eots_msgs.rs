@@ -8,6 +8,30 @@ use serde::{Deserialize, Serialize};
 
 use crate::std_msgs::Header;
 
+/// `eots_msgs/msg/IdentificationSample`: one control period of a bench identification
+/// experiment (the `identifier` node): what it commanded and measured, and which experiment
+/// the period belongs to.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct IdentificationSample {
+    pub header: Header,
+    pub axis: String,
+    pub phase: String,
+    pub index: u32,
+    pub settling: bool,
+    pub target_rad_s: f64,
+    pub torque_nm: f64,
+    pub rate_rad_s: f64,
+    pub angle_rad: f64,
+}
+
+impl IdentificationSample {
+    pub const TYPE_NAME: &'static str = "eots_msgs/msg/IdentificationSample";
+    pub const MSG_DEFINITION: &'static str = include_str!("../msg/IdentificationSample.msg");
+    /// Computed by `tools/type_hashes.py` (ROS 2's rosidl_generator_type_description).
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_b558fd7acba218dda24420404fdd4c498d6b76f4624aac0719deaa59a60f5864";
+}
+
 /// `eots_msgs/msg/LosError`: the simulator's true line-of-sight error, the inertial angle of the
 /// payload about each gimbal axis. Only a simulation knows it; a real gimbal must estimate it.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

@@ -46,6 +46,7 @@
 //!
 //! | type | content |
 //! |---|---|
+//! | [`eots_msgs::IdentificationSample`] | one period of a bench identification experiment: phase, torque, rate, angle |
 //! | [`eots_msgs::LosError`] | the simulator's true LOS error about pan and tilt, rad |
 //! | [`eots_msgs::LosStatistics`] | one axis's windowed jitter RMS, peak and mean; gap and rejection counts |
 //! | [`eots_msgs::PsdFrame`] | one-sided Welch PSD of one axis's LOS error, rad²/Hz |
@@ -113,6 +114,7 @@ ros_message!(
     sensor_msgs::JointState,
     rosgraph_msgs::Clock,
     px4_msgs::VehicleAngularVelocity,
+    eots_msgs::IdentificationSample,
     eots_msgs::LosError,
     eots_msgs::LosStatistics,
     eots_msgs::PsdFrame
@@ -140,7 +142,8 @@ pub fn type_hash(type_name: &str) -> Option<&'static str> {
         sensor_msgs::JointState,
         rosgraph_msgs::Clock,
         px4_msgs::VehicleAngularVelocity,
-        eots_msgs::LosError,
+        eots_msgs::IdentificationSample,
+    eots_msgs::LosError,
         eots_msgs::LosStatistics,
         eots_msgs::PsdFrame
     );

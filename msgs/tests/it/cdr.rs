@@ -2,7 +2,7 @@
 
 use byteorder::BigEndian;
 use eots_msgs::builtin_interfaces::Time;
-use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
 use eots_msgs::geometry_msgs::{Quaternion, Vector3};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::rosgraph_msgs::Clock;
@@ -226,6 +226,7 @@ fn every_type_has_a_complete_schema() {
     check::<JointState>();
     check::<Clock>();
     check::<VehicleAngularVelocity>();
+    check::<IdentificationSample>();
     check::<LosError>();
     check::<LosStatistics>();
     check::<PsdFrame>();

@@ -4,7 +4,7 @@
 use std::collections::HashSet;
 
 use eots_msgs::builtin_interfaces::Time;
-use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
 use eots_msgs::geometry_msgs::{Quaternion, Vector3};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::rosgraph_msgs::Clock;
@@ -26,6 +26,7 @@ macro_rules! for_every_type {
         $check::<JointState>();
         $check::<Clock>();
         $check::<VehicleAngularVelocity>();
+        $check::<IdentificationSample>();
         $check::<LosError>();
         $check::<LosStatistics>();
         $check::<PsdFrame>();
@@ -145,6 +146,22 @@ impl Sample for VehicleAngularVelocity {
             timestamp_sample: 123_456_000,
             xyz: [0.01, -0.02, 0.3],
             xyz_derivative: [1.5, -2.5, 0.125],
+        }
+    }
+}
+
+impl Sample for IdentificationSample {
+    fn sample() -> Self {
+        IdentificationSample {
+            header: header(),
+            axis: "tilt".into(),
+            phase: "hold".into(),
+            index: 2,
+            settling: true,
+            target_rad_s: -0.5,
+            torque_nm: 0.0031,
+            rate_rad_s: -0.497,
+            angle_rad: 0.125,
         }
     }
 }
@@ -626,11 +643,12 @@ fn type_names_and_hashes_are_unique() {
         JointState,
         Clock,
         VehicleAngularVelocity,
+        IdentificationSample,
         LosError,
         LosStatistics,
         PsdFrame
     );
-    assert_eq!(count, 14);
+    assert_eq!(count, 15);
 }
 
 #[test]
@@ -660,6 +678,11 @@ fn eots_msgs_schemas_are_the_package_files_with_header_and_time() {
         Time::MSG_DEFINITION
     );
     for (text, schema, file) in [
+        (
+            IdentificationSample::MSG_DEFINITION,
+            IdentificationSample::ros2msg_schema(),
+            "IdentificationSample",
+        ),
         (
             LosError::MSG_DEFINITION,
             LosError::ros2msg_schema(),
