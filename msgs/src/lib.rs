@@ -143,7 +143,7 @@ pub fn type_hash(type_name: &str) -> Option<&'static str> {
         rosgraph_msgs::Clock,
         px4_msgs::VehicleAngularVelocity,
         eots_msgs::IdentificationSample,
-    eots_msgs::LosError,
+        eots_msgs::LosError,
         eots_msgs::LosStatistics,
         eots_msgs::PsdFrame
     );

@@ -2,7 +2,7 @@
 //! The README's topic table is this file; [`SUITE`] is what every publisher, the recorder and
 //! `eots simulate --out` use ([`bag_qos`]: a profile as a bag records it).
 
-use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
@@ -28,6 +28,9 @@ pub const LOS_ERROR: &str = "gimbal/los_error";
 pub const LOS_STATISTICS: &str = "los/statistics";
 /// Running PSD of the LOS error per axis (`eots_msgs/msg/PsdFrame`).
 pub const LOS_PSD: &str = "los/psd";
+/// Every period of a bench identification experiment (`eots_msgs/msg/IdentificationSample`),
+/// published by the identifier: what `eots identify EXPERIMENT.mcap` fits.
+pub const IDENTIFICATION_SAMPLES: &str = "identification/samples";
 /// Simulation time (`rosgraph_msgs/msg/Clock`), published by the plant in lockstep mode.
 pub const CLOCK: &str = "/clock";
 /// PX4's body rate over the uXRCE-DDS bridge (`px4_msgs/msg/VehicleAngularVelocity`).
@@ -44,7 +47,7 @@ pub struct SuiteTopic {
 
 /// Every topic the suite publishes: the one table the publishers and the recorder read, so a
 /// bag says what was offered even for a topic whose publisher it never saw.
-pub const SUITE: [SuiteTopic; 8] = [
+pub const SUITE: [SuiteTopic; 9] = [
     SuiteTopic {
         name: BASE_IMU,
         type_name: Imu::TYPE_NAME,
@@ -79,6 +82,11 @@ pub const SUITE: [SuiteTopic; 8] = [
         name: LOS_PSD,
         type_name: PsdFrame::TYPE_NAME,
         offered: |_| reliable(),
+    },
+    SuiteTopic {
+        name: IDENTIFICATION_SAMPLES,
+        type_name: IdentificationSample::TYPE_NAME,
+        offered: loop_stream,
     },
     SuiteTopic {
         name: CLOCK,

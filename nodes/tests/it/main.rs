@@ -7,6 +7,7 @@ mod common;
 
 mod analyzer_gyro;
 mod controller_guard;
+mod identification;
 mod lockstep_late_reader;
 mod recorder_crash;
 mod relay_px4;

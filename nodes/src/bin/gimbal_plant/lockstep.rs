@@ -40,9 +40,10 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
         }
         Ok::<(), NodeError>(())
     };
+    let at_rest = node.param_bool("base_at_rest");
     // Wait for the first disturbance sample to build the axes at rest on the moving base.
     let start = Instant::now();
-    while base.is_empty() {
+    while base.is_empty() && !at_rest {
         if !node.running() {
             return Ok(());
         }
@@ -111,6 +112,9 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
         last_command = command;
         let n0 = k * sub;
         let spans = loop {
+            if at_rest {
+                break [vec![0.0; sub as usize + 1], vec![0.0; sub as usize + 1]];
+            }
             drain_base(&mut base, node)?;
             if let (Some(a), Some(b)) = (base.span(0, n0, n0 + sub), base.span(1, n0, n0 + sub)) {
                 break [a, b];

@@ -51,6 +51,11 @@ fn specs() -> Vec<ParamSpec> {
             "stop after this simulated time, s (0: run until stopped)",
         )
         .range(0.0, 1e7),
+        params::boolean(
+            "base_at_rest",
+            false,
+            "a gimbal on a bench: the base does not move, disturbance/imu is not read",
+        ),
         params::double(
             "watchdog_timeout_s",
             0.05,

@@ -91,8 +91,12 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
     let mut next = Instant::now();
     let mut k = 0u64;
+    let at_rest = node.param_bool("base_at_rest");
     while node.running() && (periods == 0 || k < periods) {
         while let Ok(Some((imu, _))) = base_sub.take() {
+            if at_rest {
+                continue;
+            }
             let v = axes::base_rates(&imu, drivers);
             let stamp = imu.header.stamp.to_nanos();
             if !matches!(
@@ -125,14 +129,17 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
             "torque set to zero",
         );
         let applied = if silent { [0.0; 2] } else { inbox.command };
-        // A dead source must not leave the base turning at its last rate for ever.
-        if watch(
-            &mut disturbance,
-            watchdog,
-            &mut stats,
-            node,
-            "base rate taken as zero",
-        ) {
+        // A dead source must not leave the base turning at its last rate for ever (on a bench
+        // there is no source to watch).
+        if !at_rest
+            && watch(
+                &mut disturbance,
+                watchdog,
+                &mut stats,
+                node,
+                "base rate taken as zero",
+            )
+        {
             base_latest = [0.0; 2];
         }
         // An outage is written down at once, a plant killed later must not take it along, and
