@@ -63,7 +63,7 @@ pub struct NodeSpec {
 use LaunchParam::*;
 
 /// Every node of the suite, in the order a person reads the loop.
-pub const NODES: [NodeSpec; 5] = [
+pub const NODES: [NodeSpec; 6] = [
     NodeSpec {
         executable: "disturbance_source",
         loop_member: true,
@@ -87,6 +87,13 @@ pub const NODES: [NodeSpec; 5] = [
         loop_member: true,
         launch_params: &[ConfigFile, DurationS, SummaryPath],
         writes: Some(StatsFile::AnalyzerSummary),
+    },
+    // Not a loop member: it takes the controller's place for a bench experiment.
+    NodeSpec {
+        executable: "identifier",
+        loop_member: false,
+        launch_params: &[ConfigFile],
+        writes: None,
     },
     NodeSpec {
         executable: "recorder",
