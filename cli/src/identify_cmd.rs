@@ -4,6 +4,8 @@
 //! `record,test,t_s,current_a,rate_rad_s`, then one row per sample; `test` is `sawtooth` or
 //! `sine`, `record` numbers each contiguous test run. `--generate` writes such a file from the
 //! simulated plant of a config, so the round trip can be checked.
+//!
+//! `--live` and bags of a bench experiment: [`crate::identify_live`].
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -18,12 +20,13 @@ use eots_io::{CsvLine, CsvLineError, CsvLines};
 use serde_json::json;
 
 use crate::args::ensure_parent;
-use crate::gimbal_cmd::{AxisArg, load_config};
+use crate::gimbal_cmd::load_config;
 
 #[derive(Args)]
 pub struct IdentifyArgs {
-    /// Experiment CSV (see `eots identify --help`).
-    #[arg(required_unless_present = "generate")]
+    /// Experiment: a motor experiment CSV, or a bag (MCAP, db3, rosbag2 folder) of a bench
+    /// experiment's `identification/samples` (what `--live` records).
+    #[arg(required_unless_present_any = ["generate", "live"])]
     pub experiment: Option<PathBuf>,
     /// Instead: run the experiments on the simulated plant of --config and write them here.
     #[arg(long, value_name = "OUT.csv")]
@@ -31,9 +34,35 @@ pub struct IdentifyArgs {
     /// With --generate: gimbal configuration (default: the embedded paper config).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// With --generate: the axis whose plant runs the experiments.
-    #[arg(long, value_enum, default_value = "pan")]
-    pub axis: AxisArg,
+    /// The axis: with --generate the one whose plant runs the experiments (default pan); with
+    /// --live the ones identified, in turn (default both).
+    #[arg(long, value_enum)]
+    pub axis: Option<IdentifyAxis>,
+    /// Identify through the node suite: start the `identifier` node (and, with --config, a
+    /// simulated plant of that config as the "unknown" gimbal, in lockstep on a bench), record the
+    /// experiment, write the identified config to --out. Without --config it talks to whatever
+    /// plant answers on the topics (a real gimbal), on the wall clock, and starts none.
+    #[arg(long)]
+    pub live: bool,
+    /// With --live: the nominal config the experiments are sized from (expected inertia and
+    /// friction, torque limits); also the base of the written config. Default: the embedded
+    /// paper config.
+    #[arg(long, value_name = "NOMINAL.yaml")]
+    pub nominal: Option<PathBuf>,
+    /// With --live: where the identified gimbal config goes (the nominal config with the
+    /// identified inertia and friction).
+    #[arg(long, value_name = "OUT.yaml")]
+    pub out: Option<PathBuf>,
+    /// With --live: abort beyond this gyro rate, rad/s.
+    #[arg(long, value_name = "RAD_S", default_value_t = 4.0)]
+    pub max_rate_rad_s: f64,
+    /// With --live: abort when a joint moves further than this from where it started, rad.
+    #[arg(long, value_name = "RAD", default_value_t = 1.5)]
+    pub max_angle_rad: f64,
+    /// With --live: folder of the node executables (default: $EOTS_NODE_DIR, else beside this
+    /// `eots` binary).
+    #[arg(long, value_name = "DIR")]
+    pub node_dir: Option<PathBuf>,
     /// Print one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -208,12 +237,34 @@ fn read_experiment(path: &Path) -> Result<Experiment> {
     })
 }
 
+/// `--axis` of `eots identify`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum IdentifyAxis {
+    Pan,
+    Tilt,
+    Both,
+}
+
+impl IdentifyAxis {
+    pub fn axes(self) -> Vec<GimbalAxis> {
+        match self {
+            IdentifyAxis::Pan => vec![GimbalAxis::Pan],
+            IdentifyAxis::Tilt => vec![GimbalAxis::Tilt],
+            IdentifyAxis::Both => GimbalAxis::ALL.to_vec(),
+        }
+    }
+}
+
 pub fn run(args: &IdentifyArgs) -> Result<()> {
+    if args.live {
+        return crate::identify_live::run_live(args);
+    }
     if let Some(out) = &args.generate {
         let loaded = load_config(args.config.as_deref())?;
         let axis = match args.axis {
-            AxisArg::Pan => GimbalAxis::Pan,
-            AxisArg::Tilt => GimbalAxis::Tilt,
+            None | Some(IdentifyAxis::Pan) => GimbalAxis::Pan,
+            Some(IdentifyAxis::Tilt) => GimbalAxis::Tilt,
+            Some(IdentifyAxis::Both) => bail!("--generate runs one axis: --axis pan or tilt"),
         };
         let a = loaded.config.axis(axis);
         let kt = a.actuator.torque_constant_nm_per_a;
@@ -247,8 +298,11 @@ pub fn run(args: &IdentifyArgs) -> Result<()> {
         return Ok(());
     }
     let Some(path) = &args.experiment else {
-        bail!("give an EXPERIMENT file or --generate OUT.csv");
+        bail!("give an EXPERIMENT file, --generate OUT.csv or --live");
     };
+    if crate::identify_live::is_bag(path) {
+        return crate::identify_live::run_bag(path, args);
+    }
     let exp = read_experiment(path)?;
     let id = identify(&exp).with_context(|| path.display().to_string())?;
     if args.json {

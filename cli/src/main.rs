@@ -8,6 +8,7 @@ mod bag_cmd;
 mod demo_cmd;
 mod gimbal_cmd;
 mod identify_cmd;
+mod identify_live;
 mod info_cmd;
 mod launch;
 mod paper_cmd;

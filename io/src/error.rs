@@ -121,6 +121,27 @@ pub enum ReadErrorKind {
     },
     #[error("{what} has no samples")]
     NoSamples { what: String },
+    #[error("no {type_name} messages on '{topic}'; topics: {}", list(.topics))]
+    TopicMissing {
+        topic: String,
+        type_name: String,
+        /// `name (type)` of every topic in the bag.
+        topics: Vec<String>,
+    },
+    #[error("topic '{topic}' is {found}, not {expected}")]
+    TopicType {
+        topic: String,
+        found: String,
+        expected: String,
+    },
+    #[error("message {index} on '{topic}' is not a valid {type_name} ({error})")]
+    DecodeAs {
+        topic: String,
+        type_name: String,
+        index: u64,
+        #[source]
+        error: eots_msgs::CdrError,
+    },
     #[error("message {index} on '{topic}' is not a valid sensor_msgs/msg/Imu ({error})")]
     Decode {
         topic: String,

@@ -56,6 +56,7 @@ mod rosbag2_metadata;
 mod sqlite_storage;
 mod storage;
 mod storage_open;
+mod topic_messages;
 mod ulog;
 
 use std::fmt;
@@ -85,6 +86,7 @@ pub use recover::{
     DropReason, Dropped, MAX_RECORD_BYTES, RecoverError, RecoverOptions, RecoveryReport,
     recover_mcap, recover_mcap_with,
 };
+pub use topic_messages::read_topic;
 
 /// The kinds of input [`read_flight_log`] understands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]

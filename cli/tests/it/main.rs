@@ -9,6 +9,7 @@ mod bad_input;
 mod faults;
 mod fuzz_parsers;
 mod gimbal;
+mod identify_live;
 mod launch;
 mod launch_check_json;
 mod recover_corpus;

@@ -21,7 +21,7 @@ use eots_io::{
     BagWriter, BagWriterOptions, Durability, History, OfferedQos, Reliability, SplitPolicy, TopicId,
 };
 use eots_msgs::RosMessage;
-use eots_msgs::eots_msgs::{LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
@@ -340,6 +340,9 @@ fn run() -> Result<(), NodeError> {
                 recorder_for::<LosStatistics>(&mut node, &mut waiter, &rec)?
             }
             PsdFrame::TYPE_NAME => recorder_for::<PsdFrame>(&mut node, &mut waiter, &rec)?,
+            IdentificationSample::TYPE_NAME => {
+                recorder_for::<IdentificationSample>(&mut node, &mut waiter, &rec)?
+            }
             Clock::TYPE_NAME => recorder_for::<Clock>(&mut node, &mut waiter, &rec)?,
             other => {
                 return Err(NodeError(format!(

@@ -1,0 +1,140 @@
+//! `eots identify --live` (issue 13, items 1-2): the identifier node against a lockstep plant of
+//! a config whose inertia and friction it does not know, over DDS, recorded; the identified
+//! config written; the bag fitted offline (`eots identify BAG`) gives the same values; a plant
+//! with far less friction than expected trips the rate limit and the command fails in one line.
+//! Opens DDS: runs only inside tests/run's network namespace.
+
+use crate::common;
+
+use std::path::Path;
+
+use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
+use eots_testkit::{scratch_dir, workspace_root};
+
+/// The paper config, each axis' (J, F_s, F_c, c) scaled.
+fn write_hidden(path: &Path, scale: [(f64, f64, f64, f64); 2]) -> GimbalConfig {
+    let text = std::fs::read_to_string(workspace_root().join("launch_configs/paper.yaml")).unwrap();
+    let mut cfg = GimbalConfig::from_yaml(&text).unwrap();
+    cfg.disturbance.profile = "embedded:paper".into();
+    for (axis, (j, fs, fc, c)) in GimbalAxis::ALL.into_iter().zip(scale) {
+        let p = &mut cfg.axis_mut(axis).plant;
+        p.inertia_kg_m2 *= j;
+        p.friction.static_nm *= fs;
+        p.friction.coulomb_nm *= fc;
+        p.friction.viscous_nm_s_per_rad *= c;
+    }
+    std::fs::write(path, cfg.to_yaml()).unwrap();
+    cfg
+}
+
+#[test]
+fn live_identification_writes_the_config_and_the_bag_fits_alike() {
+    if !eots_testkit::dds_allowed("live_identification_writes_the_config_and_the_bag_fits_alike") {
+        return;
+    }
+    let dir = scratch_dir("identify_live");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let truth_path = dir.join("unknown_gimbal.yaml");
+    let truth = write_hidden(&truth_path, [(1.5, 1.2, 0.6, 1.8), (0.8, 0.7, 0.6, 1.3)]);
+    let out = dir.join("identified.yaml");
+    let env = [("ROS_DOMAIN_ID", "71")];
+    let live = common::json_env(
+        &[
+            "identify".as_ref(),
+            "--live".as_ref(),
+            "--config".as_ref(),
+            truth_path.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--json".as_ref(),
+        ],
+        &env,
+    );
+    let identified = GimbalConfig::from_yaml(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    for axis in GimbalAxis::ALL {
+        let got = identified.axis(axis).plant;
+        let want = truth.axis(axis).plant;
+        let err = |g: f64, w: f64| (g / w - 1.0).abs();
+        assert!(
+            err(got.inertia_kg_m2, want.inertia_kg_m2) < 0.05,
+            "{axis:?}: {got:?} vs {want:?}"
+        );
+        assert!(
+            err(got.friction.static_nm, want.friction.static_nm) < 0.10,
+            "{axis:?}: {got:?}"
+        );
+        assert!(
+            err(got.friction.coulomb_nm, want.friction.coulomb_nm) < 0.10,
+            "{axis:?}: {got:?}"
+        );
+        assert!(
+            err(
+                got.friction.viscous_nm_s_per_rad,
+                want.friction.viscous_nm_s_per_rad
+            ) < 0.15,
+            "{axis:?}: {got:?}"
+        );
+        // Everything else is the nominal (paper) config's.
+        assert_eq!(
+            identified.axis(axis).controller,
+            truth.axis(axis).controller
+        );
+        let j = &live["axes"][axis.name()];
+        assert_eq!(j["inertia_kg_m2"].as_f64(), Some(got.inertia_kg_m2));
+    }
+    // The bag alone gives the same fit, bit for bit.
+    let bag = live["bag"].as_str().unwrap();
+    let offline = common::json_env(&["identify", bag, "--json"], &env);
+    assert_eq!(offline["axes"], live["axes"]);
+}
+
+#[test]
+fn live_identification_that_aborts_fails_in_one_line() {
+    if !eots_testkit::dds_allowed("live_identification_that_aborts_fails_in_one_line") {
+        return;
+    }
+    let dir = scratch_dir("identify_live_abort");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let truth_path = dir.join("slick.yaml");
+    // A light payload on slick bearings: sines sized for the paper gimbal drive it past 3 rad/s.
+    write_hidden(
+        &truth_path,
+        [(0.15, 0.05, 0.05, 0.05), (1.0, 1.0, 1.0, 1.0)],
+    );
+    let out = dir.join("identified.yaml");
+    let r = common::eots_env(
+        &[
+            "identify".as_ref(),
+            "--live".as_ref(),
+            "--config".as_ref(),
+            truth_path.as_os_str(),
+            "--axis".as_ref(),
+            "pan".as_ref(),
+            "--max-rate-rad-s".as_ref(),
+            "3".as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ],
+        &[("ROS_DOMAIN_ID", "72")],
+    );
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("aborted") && stderr.contains("rate"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "no config from an aborted experiment");
+    // The experiment up to the abort is in the bag, and its last command is zero torque.
+    let bag = dir.join("identified_experiment");
+    let samples = eots_io::read_topic::<eots_msgs::eots_msgs::IdentificationSample>(
+        &bag,
+        "identification/samples",
+        eots_msgs::eots_msgs::IdentificationSample::TYPE_NAME,
+    )
+    .unwrap();
+    assert!(samples.len() > 1000, "{} samples", samples.len());
+    assert_eq!(samples.last().unwrap().1.torque_nm, 0.0);
+}
