@@ -19,6 +19,7 @@ mod standardize_cmd;
 mod synth_cmd;
 mod table;
 mod tune_cmd;
+mod tune_robust;
 
 use clap::{Parser, Subcommand};
 

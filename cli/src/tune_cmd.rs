@@ -36,16 +36,37 @@ pub struct TuneArgs {
     /// Print one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Tune against a set of plants around the config's (its `robust_tuning` bounds, or ±20 %
+    /// inertia, ±50 % friction, gyro noise ×0.5-2, +1 sample of delay): the margins held on
+    /// every variant, the worst-case LOS jitter minimised.
+    #[arg(long)]
+    pub robust: bool,
+    /// With --robust: plants in the set (the nominal one included).
+    #[arg(long, default_value_t = 32)]
+    pub variants: usize,
+    /// With --robust: seed of the variant draws.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// With --robust: minimise this percentile (0-100) of the set's LOS jitter instead of its
+    /// worst case.
+    #[arg(long, value_name = "P")]
+    pub percentile: Option<f64>,
+    /// With --robust: only score the config's gains over the set (no search).
+    #[arg(long)]
+    pub evaluate: bool,
 }
 
 pub fn run(args: &TuneArgs) -> Result<()> {
-    let loaded = load_config(args.config.as_deref())?;
     let limits = TuneLimits {
         min_gain_margin_db: args.min_gain_margin_db,
         min_phase_margin_deg: args.min_phase_margin_deg,
         evaluation_s: args.evaluation_s,
         max_evaluations: args.max_evaluations,
     };
+    if args.robust {
+        return crate::tune_robust::run(args, limits);
+    }
+    let loaded = load_config(args.config.as_deref())?;
     let mut tuned = loaded.config.clone();
     let mut results = Vec::new();
     for axis in GimbalAxis::ALL {
@@ -57,18 +78,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     let full_before = stabilization::run(&loaded.config, &loaded.profile)?;
     let full_after = stabilization::run(&tuned, &loaded.profile)?;
     if let Some(out) = &args.out {
-        // The profile path is relative to the config it came from: keep it pointing there.
-        tuned.disturbance.profile = match &args.config {
-            _ if tuned.disturbance.profile == EMBEDDED_PAPER => EMBEDDED_PAPER.to_string(),
-            None => EMBEDDED_PAPER.to_string(),
-            Some(cfg) => {
-                let dir = cfg.parent().unwrap_or(std::path::Path::new("."));
-                let p = dir.join(&tuned.disturbance.profile);
-                p.canonicalize().unwrap_or(p).display().to_string()
-            }
-        };
-        std::fs::write(ensure_parent(out)?, tuned.to_yaml())
-            .with_context(|| format!("{}: cannot write", out.display()))?;
+        write_tuned(args, &mut tuned, out)?;
     }
     let axes: serde_json::Map<String, serde_json::Value> = results
         .iter()
@@ -157,4 +167,24 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         println!("\ntuned config written to {}", out.display());
     }
     Ok(())
+}
+
+/// Write `tuned` to `out`, its profile path still pointing where the config's did.
+pub fn write_tuned(
+    args: &TuneArgs,
+    tuned: &mut eots_core::gimbal_config::GimbalConfig,
+    out: &std::path::Path,
+) -> Result<()> {
+    // The profile path is relative to the config it came from: keep it pointing there.
+    tuned.disturbance.profile = match &args.config {
+        _ if tuned.disturbance.profile == EMBEDDED_PAPER => EMBEDDED_PAPER.to_string(),
+        None => EMBEDDED_PAPER.to_string(),
+        Some(cfg) => {
+            let dir = cfg.parent().unwrap_or(std::path::Path::new("."));
+            let p = dir.join(&tuned.disturbance.profile);
+            p.canonicalize().unwrap_or(p).display().to_string()
+        }
+    };
+    std::fs::write(ensure_parent(out)?, tuned.to_yaml())
+        .with_context(|| format!("{}: cannot write", out.display()))
 }

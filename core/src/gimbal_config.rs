@@ -74,6 +74,43 @@ pub struct GimbalConfig {
     pub simulation: SimulationConfig,
     pub pan: AxisConfig,
     pub tilt: AxisConfig,
+    /// Bounds of the plant set `eots tune --robust` tunes against (absent: the defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robust_tuning: Option<VariantBounds>,
+}
+
+/// How far the plant may be from the config's, for `eots tune --robust`
+/// ([`crate::tune::robust::variants`]); the config's `robust_tuning` section, defaults below.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariantBounds {
+    /// ± fraction of the inertia (0.2: ±20 %).
+    pub inertia: f64,
+    /// ± fraction of the breakaway and of the Coulomb friction (each drawn on its own; Coulomb
+    /// is kept at most the breakaway).
+    pub static_friction: f64,
+    pub coulomb_friction: f64,
+    /// ± fraction of the viscous friction.
+    pub viscous: f64,
+    /// Gyro noise density × [min, max], drawn log-uniformly.
+    pub gyro_noise_min: f64,
+    pub gyro_noise_max: f64,
+    /// Extra samples of delay a variant may have (each variant: 0 or this, evenly).
+    pub extra_delay_samples: u32,
+}
+
+impl Default for VariantBounds {
+    fn default() -> Self {
+        VariantBounds {
+            inertia: 0.2,
+            static_friction: 0.5,
+            coulomb_friction: 0.5,
+            viscous: 0.5,
+            gyro_noise_min: 0.5,
+            gyro_noise_max: 2.0,
+            extra_delay_samples: 1,
+        }
+    }
 }
 
 /// The two gimbal axes.
@@ -207,6 +244,31 @@ impl GimbalConfig {
         }
         positive("loop_rate_hz", self.loop_rate_hz)?;
         positive("plant_rate_hz", self.plant_rate_hz)?;
+        if let Some(b) = &self.robust_tuning {
+            for (field, v) in [
+                ("robust_tuning.inertia", b.inertia),
+                ("robust_tuning.static_friction", b.static_friction),
+                ("robust_tuning.coulomb_friction", b.coulomb_friction),
+                ("robust_tuning.viscous", b.viscous),
+            ] {
+                if !(0.0..=0.95).contains(&v) {
+                    return Err(invalid(field, format!("a fraction in [0, 0.95], got {v}")));
+                }
+            }
+            positive("robust_tuning.gyro_noise_min", b.gyro_noise_min)?;
+            if !(b.gyro_noise_max.is_finite() && b.gyro_noise_max >= b.gyro_noise_min) {
+                return Err(invalid(
+                    "robust_tuning.gyro_noise_max",
+                    format!("at least gyro_noise_min, got {}", b.gyro_noise_max),
+                ));
+            }
+            if b.extra_delay_samples > 10 {
+                return Err(invalid(
+                    "robust_tuning.extra_delay_samples",
+                    format!("at most 10, got {}", b.extra_delay_samples),
+                ));
+            }
+        }
         // A gimbal loop runs at kHz; a simulated second must stay a few million plant steps.
         for (field, v, max) in [
             ("loop_rate_hz", self.loop_rate_hz, 100e3),

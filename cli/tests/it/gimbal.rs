@@ -290,6 +290,66 @@ fn tune_keeps_the_limits_and_does_not_make_things_worse() {
     );
 }
 
+/// `tune --robust` (issue 13): the paper gains do not hold the margins on the set (an extra
+/// sample of delay takes their gain margin under 2 dB), the robust gains hold GM ≥ 6 dB and
+/// PM ≥ 40° on every variant, and the JSON names the worst variant.
+#[test]
+fn robust_tuning_holds_the_margins_on_every_variant() {
+    let dir = scratch_dir("tune_robust");
+    let out = dir.join("robust.yaml");
+    fn args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+        let mut a = vec![
+            "tune",
+            "--robust",
+            "--variants",
+            "12",
+            "--seed",
+            "3",
+            "--evaluation-s",
+            "3",
+            "--json",
+        ];
+        a.extend_from_slice(extra);
+        a
+    }
+    let before = json(&args(&["--evaluate"]));
+    let out_s = out.display().to_string();
+    let after = json(&args(&["--max-evaluations", "40", "--out", &out_s]));
+    assert_eq!(after["variants"].as_array().unwrap().len(), 12);
+    for axis in ["pan", "tilt"] {
+        let b = &before["worst_case"][axis];
+        assert_eq!(
+            b["margins_held"], false,
+            "{axis}: the paper gains hold on every variant? {b}"
+        );
+        let w = &after["worst_case"][axis];
+        assert_eq!(w["margins_held"], true, "{axis}: {w}");
+        assert!(w["gain_margin_db"].as_f64().unwrap() >= 6.0, "{w}");
+        assert!(w["phase_margin_deg"].as_f64().unwrap() >= 40.0, "{w}");
+        let v = w["variant"].as_u64().unwrap() as usize;
+        assert!(v < 12, "{w}");
+        assert!(
+            w["los_rms_urad"].as_f64().unwrap()
+                >= after["nominal"][axis]["los_rms_urad"].as_f64().unwrap(),
+            "the worst case is no better than the nominal: {after}"
+        );
+        assert_eq!(after["gains"][axis]["shape"], "pi_lpf_lead");
+    }
+    // The written config carries the robust gains.
+    let tuned =
+        eots_core::gimbal_config::GimbalConfig::from_yaml(&std::fs::read_to_string(&out).unwrap())
+            .unwrap();
+    assert_eq!(
+        tuned.tilt.controller.kp_nm_s_per_rad,
+        after["gains"]["tilt"]["kp_nm_s_per_rad"].as_f64().unwrap()
+    );
+    // Same seed, same set and gains; bad arguments are one-line errors.
+    assert_eq!(json(&args(&["--evaluate"]))["variants"], before["variants"]);
+    let r = common::eots(&["tune", "--robust", "--percentile", "120"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--percentile"));
+}
+
 #[test]
 fn a_real_flight_log_drives_the_gimbal() {
     let Some(csv) = eots_testkit::shared_file("simulate_flight_log", "euroc-v1-01-easy/imu0.csv")

@@ -7,6 +7,8 @@
 //! margin is rejected before it is simulated, so most of the search costs only a frequency sweep.
 //! Deterministic: the same config and seed give the same result.
 
+pub mod robust;
+
 use std::cell::Cell;
 
 use serde::Serialize;
@@ -72,6 +74,10 @@ pub enum TuneError {
         pm: f64,
         torque: f64,
     },
+    #[error("tune: the set of plant variants is empty")]
+    NoVariants,
+    #[error("tune: a simulation thread panicked")]
+    Panicked,
 }
 
 /// Search the design of `axis` under `profile`.
@@ -130,14 +136,49 @@ pub fn tune_axis(
         }
     };
     let mut best = before;
+    compass_search(
+        start,
+        cfg.loop_rate_hz / 2.0,
+        &|| simulated.get() + rejected.get() >= limits.max_evaluations,
+        &mut |c| {
+            Ok(match evaluate(c)? {
+                Some(e)
+                    if e.torque_peak_nm < torque_limit && e.los_rms_urad < best.los_rms_urad =>
+                {
+                    best = e;
+                    true
+                }
+                _ => false,
+            })
+        },
+    )?;
+    Ok(TuneResult {
+        before,
+        after: best,
+        simulated: simulated.get(),
+        rejected: rejected.get(),
+    })
+}
+
+/// The pattern search both tuners share: from `start`, try ×/÷ one factor per parameter (gain,
+/// PI corner, boost corner, lead zero with its pole, lead pole), keep any candidate `better`
+/// says improves on the best so far, and halve the factor (in log) when none helps, down to 2 %,
+/// or until `spent` says the evaluation budget is gone. A lead pole must stay above its zero and
+/// below 0.9 × `nyquist_hz`.
+pub(crate) fn compass_search(
+    start: RateController,
+    nyquist_hz: f64,
+    spent: &dyn Fn() -> bool,
+    better: &mut dyn FnMut(RateController) -> Result<bool, TuneError>,
+) -> Result<(), TuneError> {
+    let mut best = start;
     let mut factor: f64 = 1.6;
-    let nyquist = cfg.loop_rate_hz / 2.0;
-    while factor > 1.02 && simulated.get() + rejected.get() < limits.max_evaluations {
+    while factor > 1.02 && !spent() {
         let mut improved = false;
         for param in 0..5 {
             for up in [true, false] {
                 let k = if up { factor } else { 1.0 / factor };
-                let mut c = best.controller;
+                let mut c = best;
                 match param {
                     0 => c.kp_nm_s_per_rad *= k,
                     1 if c.shape.has_integrator() => c.integrator_hz *= k,
@@ -151,18 +192,15 @@ pub fn tune_axis(
                     _ => continue,
                 }
                 if c.shape.has_lead()
-                    && !(c.lead_pole_hz > c.lead_zero_hz && c.lead_pole_hz < 0.9 * nyquist)
+                    && !(c.lead_pole_hz > c.lead_zero_hz && c.lead_pole_hz < 0.9 * nyquist_hz)
                 {
                     continue;
                 }
-                if let Some(e) = evaluate(c)?
-                    && e.torque_peak_nm < torque_limit
-                    && e.los_rms_urad < best.los_rms_urad
-                {
-                    best = e;
+                if better(c)? {
+                    best = c;
                     improved = true;
                 }
-                if simulated.get() + rejected.get() >= limits.max_evaluations {
+                if spent() {
                     break;
                 }
             }
@@ -171,12 +209,7 @@ pub fn tune_axis(
             factor = factor.sqrt();
         }
     }
-    Ok(TuneResult {
-        before,
-        after: best,
-        simulated: simulated.get(),
-        rejected: rejected.get(),
-    })
+    Ok(())
 }
 
 #[cfg(test)]
@@ -185,7 +218,7 @@ mod tests {
 
     #[test]
     fn tuning_improves_a_detuned_design_within_the_limits() {
-        let text = include_str!("../../launch_configs/paper.yaml");
+        let text = include_str!("../../../launch_configs/paper.yaml");
         let mut cfg = GimbalConfig::from_yaml(text).unwrap();
         cfg.simulation.settle_s = 1.0;
         // A timid pan design: a third of the gain, slow corners.
