@@ -21,6 +21,7 @@ use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde_json::json;
 
+use crate::args::EMBEDDED_PAPER;
 use crate::gimbal_cmd::load_config;
 use crate::identify_cmd::{IdentifyArgs, IdentifyAxis};
 
@@ -287,6 +288,16 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
     }
     let fits: BTreeMap<String, AxisFit> = report.axes;
     let mut identified = identified_config(&nominal.config, &fits)?;
+    // The profile path is relative to the nominal config: keep it pointing where that one did.
+    identified.disturbance.profile = match &args.nominal {
+        _ if identified.disturbance.profile == EMBEDDED_PAPER => EMBEDDED_PAPER.to_string(),
+        None => EMBEDDED_PAPER.to_string(),
+        Some(cfg) => {
+            let dir = cfg.parent().unwrap_or(Path::new("."));
+            let p = dir.join(&identified.disturbance.profile);
+            p.canonicalize().unwrap_or(p).display().to_string()
+        }
+    };
     identified.description = format!(
         "{} with the inertia and friction of {} identified by `eots identify --live` ({}; experiment in {})",
         nominal.name,

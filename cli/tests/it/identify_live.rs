@@ -138,3 +138,97 @@ fn live_identification_that_aborts_fails_in_one_line() {
     assert!(samples.len() > 1000, "{} samples", samples.len());
     assert_eq!(samples.last().unwrap().1.torque_nm, 0.0);
 }
+
+/// Issue 13, item 4, the path a user walks with new hardware: an unknown plant → `identify
+/// --live` → `tune --robust` on the identified config → a lockstep run over DDS on the *true*
+/// plant with the robust gains. Its LOS jitter is within 10 % of what `tune --robust` predicted
+/// for its nominal (identified) plant, and the margins hold on the true plant.
+#[test]
+fn unknown_plant_to_verified_robust_gains() {
+    if !eots_testkit::dds_allowed("unknown_plant_to_verified_robust_gains") {
+        return;
+    }
+    let dir = scratch_dir("identify_tune_verify");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let truth_path = dir.join("unknown_gimbal.yaml");
+    let mut truth = write_hidden(&truth_path, [(1.3, 1.2, 0.6, 1.5), (0.8, 0.9, 0.7, 1.4)]);
+    let identified = dir.join("identified.yaml");
+    let env = [("ROS_DOMAIN_ID", "73")];
+    common::json_env(
+        &[
+            "identify".as_ref(),
+            "--live".as_ref(),
+            "--config".as_ref(),
+            truth_path.as_os_str(),
+            "--out".as_ref(),
+            identified.as_os_str(),
+            "--json".as_ref(),
+        ],
+        &env,
+    );
+    let robust_path = dir.join("robust.yaml");
+    let robust = common::json(&[
+        "tune".as_ref(),
+        "--robust".as_ref(),
+        "--config".as_ref(),
+        identified.as_os_str(),
+        "--out".as_ref(),
+        robust_path.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    let gains = GimbalConfig::from_yaml(&std::fs::read_to_string(&robust_path).unwrap()).unwrap();
+    // The true plant with the robust gains, run as long as tune scored each candidate.
+    for axis in GimbalAxis::ALL {
+        truth.axis_mut(axis).controller = gains.axis(axis).controller;
+    }
+    let evaluation_s = robust["limits"]["evaluation_s"].as_f64().unwrap();
+    let duration_s = evaluation_s + truth.simulation.settle_s;
+    truth.simulation.duration_s = duration_s;
+    std::fs::write(dir.join("verify.yaml"), truth.to_yaml()).unwrap();
+    let launch = dir.join("verify_launch.yaml");
+    std::fs::write(
+        &launch,
+        "format: eots-launch/1\ndescription: the true plant with the robust gains\n\
+         gimbal_config: verify.yaml\ntime: lockstep\nduration_s: 25.0\n\
+         discovery_range: localhost\nnodes:\n  - executable: los_analyzer\n    restart: never\n\
+         \x20 - executable: stabilization_controller\n    restart: never\n\
+         \x20 - executable: gimbal_plant\n    restart: never\n\
+         \x20 - executable: disturbance_source\n    restart: never\n    parameters:\n      mode: synth\n",
+    )
+    .unwrap();
+    let run = common::json_env(
+        &[
+            "launch".as_ref(),
+            launch.as_os_str(),
+            "--duration".as_ref(),
+            format!("{duration_s}").as_ref(),
+            "--out-dir".as_ref(),
+            dir.join("runs").as_os_str(),
+            "--no-record".as_ref(),
+            "--json".as_ref(),
+        ],
+        &env,
+    );
+    assert_eq!(run["outcome"], "completed", "{run}");
+    for axis in GimbalAxis::ALL {
+        let a = axis.name();
+        let measured = run["summary"]["axes"][a]["los_rms_urad"].as_f64().unwrap();
+        let predicted = robust["nominal"][a]["los_rms_urad"].as_f64().unwrap();
+        let m = truth.loop_model(axis).margins(&truth.axis(axis).controller);
+        println!(
+            "{a}: lockstep on the true plant {measured:.2} µrad, tune --robust predicted {predicted:.2} µrad ({:+.1} %); true-plant margins {:.2} dB / {:.1}°",
+            100.0 * (measured / predicted - 1.0),
+            m.gain_margin_db,
+            m.phase_margin_deg
+        );
+        assert!(
+            (measured / predicted - 1.0).abs() < 0.10,
+            "{a}: {measured} µrad on the true plant, {predicted} predicted"
+        );
+        assert!(
+            m.gain_margin_db >= 6.0 && m.phase_margin_deg >= 40.0,
+            "{a}: {m:?}"
+        );
+    }
+}
