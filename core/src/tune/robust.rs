@@ -440,6 +440,26 @@ mod tests {
     }
 
     #[test]
+    fn the_bounds_come_from_the_config_file_and_are_checked() {
+        let text = include_str!("../../../launch_configs/paper.yaml").to_string()
+            + "robust_tuning:\n  inertia: 0.1\n  static_friction: 0.2\n  coulomb_friction: 0.3\n  \
+               viscous: 0.4\n  gyro_noise_min: 0.9\n  gyro_noise_max: 1.1\n  extra_delay_samples: 2\n";
+        let cfg = GimbalConfig::from_yaml(&text).unwrap();
+        let b = cfg.robust_tuning.unwrap();
+        assert_eq!((b.inertia, b.extra_delay_samples), (0.1, 2));
+        for v in variants(&b, 16, 5) {
+            assert!((0.9..=1.1).contains(&v.inertia_scale), "{v:?}");
+            assert!((0.9..=1.1).contains(&v.gyro_noise_scale), "{v:?}");
+            assert!([0, 2].contains(&v.extra_delay_samples));
+        }
+        // Written back as read; a fraction beyond 0.95 is refused naming the field.
+        assert_eq!(GimbalConfig::from_yaml(&cfg.to_yaml()).unwrap(), cfg);
+        let bad = text.replace("inertia: 0.1", "inertia: 1.5");
+        let e = GimbalConfig::from_yaml(&bad).unwrap_err().to_string();
+        assert!(e.contains("robust_tuning.inertia"), "{e}");
+    }
+
+    #[test]
     fn robust_gains_hold_the_margins_on_every_variant_and_lower_the_worst_case() {
         let cfg = paper();
         let limits = TuneLimits {
