@@ -74,13 +74,45 @@ fn the_identifier_finds_hidden_plants_over_dds() {
             .unwrap();
         let plant = common::KillOnDrop(plant);
         let started = Instant::now();
-        let status = Command::new(env!("CARGO_BIN_EXE_identifier"))
+        let mut identifier = Command::new(env!("CARGO_BIN_EXE_identifier"))
             .args(["--ros-args", "-p", "use_sim_time:=true", "-p"])
             .arg(format!("result_path:={}", result.display()))
             .env("ROS_DOMAIN_ID", &domain)
-            .status()
+            .spawn()
             .unwrap();
+        // Every command as it goes out, and after the identifier ends until 1 s passes without
+        // one: the last must be zero torque.
+        let (mut last, mut count) = (None, 0usize);
+        let take = |last: &mut Option<Vec<f64>>, count: &mut usize| {
+            let mut got = false;
+            while let Ok(Some((m, _))) = effort.take() {
+                *count += 1;
+                *last = Some(m.data);
+                got = true;
+            }
+            got
+        };
+        let status = loop {
+            take(&mut last, &mut count);
+            if let Some(status) = identifier.try_wait().unwrap() {
+                break status;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(300),
+                "case {n}: the identifier hangs"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        };
         let wall_s = started.elapsed().as_secs_f64();
+        let mut quiet_since = Instant::now();
+        while quiet_since.elapsed() < Duration::from_secs(1)
+            && started.elapsed().as_secs_f64() < wall_s + 30.0
+        {
+            if take(&mut last, &mut count) {
+                quiet_since = Instant::now();
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
         assert!(
             status.success(),
             "case {n}: the identifier failed ({status})"
@@ -121,20 +153,26 @@ fn the_identifier_finds_hidden_plants_over_dds() {
                 );
             }
         }
-        // Every command arrived, the last one zero torque: read until 0.5 s pass without one.
-        let deadline = Instant::now() + Duration::from_secs(30);
-        let (mut last, mut count, mut quiet_since) = (None, 0usize, Instant::now());
-        while Instant::now() < deadline && quiet_since.elapsed() < Duration::from_millis(500) {
-            match effort.take() {
-                Ok(Some((m, _))) => {
-                    count += 1;
-                    last = Some(m.data);
-                    quiet_since = Instant::now();
-                }
-                _ => std::thread::sleep(Duration::from_millis(10)),
-            }
-        }
         assert!(count > 40_000, "case {n}: {count} commands seen");
         assert_eq!(last, Some(vec![0.0, 0.0]), "case {n}: the last command");
     }
+}
+
+/// No plant on the topics: an error within `answer_timeout_s`, not a hang.
+#[test]
+fn the_identifier_without_a_plant_fails_within_its_timeout() {
+    if !eots_testkit::dds_allowed("the_identifier_without_a_plant_fails_within_its_timeout") {
+        return;
+    }
+    let started = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_identifier"))
+        .args(["--ros-args", "-p", "answer_timeout_s:=1.0"])
+        .env("ROS_DOMAIN_ID", "64")
+        .output()
+        .unwrap();
+    let took = started.elapsed();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("no gyro sample"), "{stderr}");
+    assert!(took < Duration::from_secs(20), "took {took:?}");
 }
