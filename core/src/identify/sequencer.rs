@@ -153,6 +153,30 @@ pub enum Phase {
     Done,
 }
 
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Phase::Rest => write!(f, "the rest"),
+            Phase::Ramp { index } => write!(f, "breakaway ramp {index}"),
+            Phase::Sine { index, settling } => {
+                write!(
+                    f,
+                    "sine test {index}{}",
+                    if *settling { " (settling)" } else { "" }
+                )
+            }
+            Phase::Hold {
+                index,
+                target_rad_s,
+                ..
+            } => write!(f, "rate hold {index} at {target_rad_s} rad/s"),
+            Phase::Brake => write!(f, "the brake after a hold"),
+            Phase::Coast => write!(f, "a coast at zero torque"),
+            Phase::Done => write!(f, "the end"),
+        }
+    }
+}
+
 /// One period as the experiment saw it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
@@ -418,7 +442,7 @@ impl Sequencer {
             return Err(Abort::NotFinite("joint angle"));
         }
         let angle0 = *self.angle0.get_or_insert(angle);
-        let phase_name = || format!("{:?}", self.phase());
+        let phase_name = || self.phase().to_string();
         let limits = self.settings.limits;
         if (angle - angle0).abs() > limits.max_angle_rad {
             return Err(Abort::Angle {
@@ -523,9 +547,19 @@ impl Sequencer {
             self.coasting = false;
             self.next_stage();
         } else if self.k >= s.periods(STOP_TIMEOUT_S) {
-            return Err(Abort::NoStop(STOP_TIMEOUT_S, format!("{:?}", self.stage)));
+            return Err(Abort::NoStop(STOP_TIMEOUT_S, self.stage_name()));
         }
         Ok(0.0)
+    }
+
+    fn stage_name(&self) -> String {
+        match self.stage {
+            Stage::Rest => "the rest".into(),
+            Stage::Ramp(i) => format!("breakaway ramp {i}"),
+            Stage::Sine(i) => format!("sine test {i}"),
+            Stage::Hold(i) => format!("rate hold {i}"),
+            Stage::Done => "the end".into(),
+        }
     }
 
     fn start_coast(&mut self) {

@@ -31,6 +31,10 @@ use ros2_client::{Publisher, Subscription};
 
 const NAME: &str = "identifier";
 
+/// How long the last commands and samples get to reach reliable readers (the plant, a
+/// recorder) before the writers go away with the process.
+const LINGER: Duration = Duration::from_millis(300);
+
 fn specs() -> Vec<ParamSpec> {
     vec![
         params::string(
@@ -215,8 +219,7 @@ fn run() -> Result<(), NodeError> {
         }
         let mut seq = Sequencer::new(settings).map_err(|e| NodeError(e.to_string()))?;
         node.info(&format!(
-            "{}: identifying {} (nominal {}), at most {:.0} s",
-            loaded.name,
+            "identifying {}, experiments sized from {}, at most {:.0} s",
             axis.name(),
             loaded.name,
             seq.longest_periods() as f64 / cfg.loop_rate_hz
@@ -255,6 +258,8 @@ fn run() -> Result<(), NodeError> {
                         reason: why.to_string(),
                     });
                     finish(&report)?;
+                    // The zero torque and the abort's sample must reach the plant and the bag.
+                    std::thread::sleep(LINGER);
                     return Err(NodeError(format!("{} aborted: {why}", axis.name())));
                 }
             }
@@ -275,7 +280,6 @@ fn run() -> Result<(), NodeError> {
     io.command(&node, [0.0; 2]);
     finish(&report)?;
     node.info("identification done, zero torque commanded");
-    // Let reliable readers take the last samples before the writers go away.
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(LINGER);
     Ok(())
 }
