@@ -171,6 +171,34 @@ impl AnalysisArgs {
 /// The name under which the embedded paper profile is shown.
 pub const EMBEDDED_PAPER: &str = eots_io::EMBEDDED_PAPER_PROFILE;
 
+/// The folder of the node executables: `explicit` (`--node-dir`), else `$EOTS_NODE_DIR`, else
+/// the folder of this `eots` binary.
+pub fn node_dir(explicit: Option<&Path>) -> Result<PathBuf> {
+    Ok(match (explicit, std::env::var_os("EOTS_NODE_DIR")) {
+        (Some(d), _) => d.to_path_buf(),
+        (None, Some(d)) => PathBuf::from(d),
+        (None, None) => std::env::current_exe()?
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default(),
+    })
+}
+
+/// A config's `profile` field for a config written elsewhere than `source` (the file it was
+/// read from; `None`: the embedded paper config): the embedded profile stays embedded, a path
+/// relative to `source`'s folder becomes absolute, so the written config still finds it.
+pub fn profile_for_written_config(profile: &str, source: Option<&Path>) -> String {
+    match source {
+        _ if profile == EMBEDDED_PAPER => EMBEDDED_PAPER.to_string(),
+        None => EMBEDDED_PAPER.to_string(),
+        Some(cfg) => {
+            let dir = cfg.parent().unwrap_or(Path::new("."));
+            let p = dir.join(profile);
+            p.canonicalize().unwrap_or(p).display().to_string()
+        }
+    }
+}
+
 /// Read a profile file, or the embedded paper profile when `path` is `None` or "paper".
 pub fn load_profile(path: Option<&Path>) -> Result<(DisturbanceProfile, String)> {
     eots_io::load_profile(path).map_err(anyhow::Error::msg)

@@ -21,7 +21,7 @@ use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde_json::json;
 
-use crate::args::EMBEDDED_PAPER;
+use crate::args::profile_for_written_config;
 use crate::gimbal_cmd::load_config;
 use crate::identify_cmd::{IdentifyArgs, IdentifyAxis};
 
@@ -83,17 +83,6 @@ impl Drop for NodeProc {
     }
 }
 
-fn node_dir(args: &IdentifyArgs) -> Result<PathBuf> {
-    Ok(match (&args.node_dir, std::env::var_os("EOTS_NODE_DIR")) {
-        (Some(d), _) => d.clone(),
-        (None, Some(d)) => PathBuf::from(d),
-        (None, None) => std::env::current_exe()?
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default(),
-    })
-}
-
 fn spawn(
     dir: &Path,
     name: &'static str,
@@ -143,7 +132,7 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
     let nominal = load_config(args.nominal.as_deref())?;
     let axes = args.axis.unwrap_or(IdentifyAxis::Both);
     let which = axes.axes();
-    let dir = node_dir(args)?;
+    let dir = crate::args::node_dir(args.node_dir.as_deref())?;
     let stem = out
         .file_stem()
         .and_then(|s| s.to_str())
@@ -289,15 +278,8 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
     let fits: BTreeMap<String, AxisFit> = report.axes;
     let mut identified = identified_config(&nominal.config, &fits)?;
     // The profile path is relative to the nominal config: keep it pointing where that one did.
-    identified.disturbance.profile = match &args.nominal {
-        _ if identified.disturbance.profile == EMBEDDED_PAPER => EMBEDDED_PAPER.to_string(),
-        None => EMBEDDED_PAPER.to_string(),
-        Some(cfg) => {
-            let dir = cfg.parent().unwrap_or(Path::new("."));
-            let p = dir.join(&identified.disturbance.profile);
-            p.canonicalize().unwrap_or(p).display().to_string()
-        }
-    };
+    identified.disturbance.profile =
+        profile_for_written_config(&identified.disturbance.profile, args.nominal.as_deref());
     identified.description = format!(
         "{} with the inertia and friction of {} identified by `eots identify --live` ({}; experiment in {})",
         nominal.name,

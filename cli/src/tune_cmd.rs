@@ -10,7 +10,7 @@ use eots_core::stabilization;
 use eots_core::tune::{TuneLimits, tune_axis};
 use serde_json::json;
 
-use crate::args::{EMBEDDED_PAPER, ensure_parent};
+use crate::args::{ensure_parent, profile_for_written_config};
 use crate::gimbal_cmd::load_config;
 
 #[derive(Args)]
@@ -176,15 +176,8 @@ pub fn write_tuned(
     out: &std::path::Path,
 ) -> Result<()> {
     // The profile path is relative to the config it came from: keep it pointing there.
-    tuned.disturbance.profile = match &args.config {
-        _ if tuned.disturbance.profile == EMBEDDED_PAPER => EMBEDDED_PAPER.to_string(),
-        None => EMBEDDED_PAPER.to_string(),
-        Some(cfg) => {
-            let dir = cfg.parent().unwrap_or(std::path::Path::new("."));
-            let p = dir.join(&tuned.disturbance.profile);
-            p.canonicalize().unwrap_or(p).display().to_string()
-        }
-    };
+    tuned.disturbance.profile =
+        profile_for_written_config(&tuned.disturbance.profile, args.config.as_deref());
     std::fs::write(ensure_parent(out)?, tuned.to_yaml())
         .with_context(|| format!("{}: cannot write", out.display()))
 }

@@ -87,14 +87,7 @@ pub fn run(args: &LaunchArgs) -> Result<()> {
                 .to_string()
         }
     };
-    let bin_dir = match (&args.node_dir, std::env::var_os("EOTS_NODE_DIR")) {
-        (Some(d), _) => d.clone(),
-        (None, Some(d)) => PathBuf::from(d),
-        (None, None) => std::env::current_exe()?
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default(),
-    };
+    let bin_dir = crate::args::node_dir(args.node_dir.as_deref())?;
     let record = cfg.record.clone().filter(|r| r.enabled && !args.no_record);
     if args.check {
         return check::check(

@@ -9,6 +9,7 @@ use crate::common;
 use std::path::Path;
 
 use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
+use eots_core::tune::robust::PlantVariant;
 use eots_testkit::{scratch_dir, workspace_root};
 
 /// The paper config, each axis' (J, F_s, F_c, c) scaled.
@@ -17,11 +18,7 @@ fn write_hidden(path: &Path, scale: [(f64, f64, f64, f64); 2]) -> GimbalConfig {
     let mut cfg = GimbalConfig::from_yaml(&text).unwrap();
     cfg.disturbance.profile = "embedded:paper".into();
     for (axis, (j, fs, fc, c)) in GimbalAxis::ALL.into_iter().zip(scale) {
-        let p = &mut cfg.axis_mut(axis).plant;
-        p.inertia_kg_m2 *= j;
-        p.friction.static_nm *= fs;
-        p.friction.coulomb_nm *= fc;
-        p.friction.viscous_nm_s_per_rad *= c;
+        PlantVariant::mechanics(j, fs, fc, c).scale_plant(&mut cfg.axis_mut(axis).plant);
     }
     std::fs::write(path, cfg.to_yaml()).unwrap();
     cfg

@@ -116,15 +116,11 @@ pub fn fit_bench_experiment(
     for index in 0..ramps {
         let ramp = of(&|p| *p == Phase::Ramp { index });
         let Some(first) = ramp.first() else { continue };
-        if let Some(moved) = ramp
+        if let Some(k) = ramp
             .iter()
-            .find(|s| (s.angle_rad - first.angle_rad).abs() > BREAKAWAY_ANGLE_RAD)
+            .position(|s| (s.angle_rad - first.angle_rad).abs() > BREAKAWAY_ANGLE_RAD)
         {
             // The command of the period before: the joint sampled now moved under it.
-            let k = ramp
-                .iter()
-                .position(|s| std::ptr::eq(*s, *moved))
-                .unwrap_or(0);
             let torque = ramp[k.saturating_sub(1)].torque_nm.abs();
             breakaways.push(eq5_static_friction_nm(1.0, torque));
         }

@@ -61,6 +61,7 @@ mod tests {
     use crate::gimbal_config::{GimbalAxis, GimbalConfig};
     use crate::identify::fit_bench_experiment;
     use crate::streams;
+    use crate::tune::robust::PlantVariant;
 
     fn paper() -> GimbalConfig {
         GimbalConfig::from_yaml(include_str!("../../../launch_configs/paper.yaml")).unwrap()
@@ -76,10 +77,7 @@ mod tests {
         c: f64,
     ) -> crate::simulate::AxisLoop {
         let mut l = cfg.axis_loop(axis);
-        l.plant.inertia_kg_m2 *= j;
-        l.plant.friction.static_nm *= fs;
-        l.plant.friction.coulomb_nm *= fc;
-        l.plant.friction.viscous_nm_s_per_rad *= c;
+        PlantVariant::mechanics(j, fs, fc, c).scale_plant(&mut l.plant);
         l
     }
 

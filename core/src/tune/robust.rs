@@ -16,6 +16,7 @@ use crate::controller::RateController;
 pub use crate::gimbal_config::VariantBounds;
 use crate::gimbal_config::{GimbalAxis, GimbalConfig};
 use crate::lti::Margins;
+use crate::plant::AxisPlant;
 use crate::profile::DisturbanceProfile;
 use crate::rate_loop::LoopModel;
 use crate::simulate::{AxisLoop, simulate_axis};
@@ -45,14 +46,32 @@ impl PlantVariant {
         extra_delay_samples: 0,
     };
 
-    /// `axis` of `cfg` as this variant: its loop (plant, gyro, delay) and its linear model.
-    pub fn apply(&self, cfg: &GimbalConfig, axis: GimbalAxis) -> (AxisLoop, LoopModel) {
-        let mut l = cfg.axis_loop(axis);
-        let f = &mut l.plant.friction;
-        l.plant.inertia_kg_m2 *= self.inertia_scale;
+    /// The nominal plant with only its mechanics scaled: inertia, breakaway, Coulomb and
+    /// viscous friction (the tests' "unknown" gimbals are these).
+    pub fn mechanics(inertia: f64, static_friction: f64, coulomb: f64, viscous: f64) -> Self {
+        PlantVariant {
+            inertia_scale: inertia,
+            static_scale: static_friction,
+            coulomb_scale: coulomb,
+            viscous_scale: viscous,
+            ..PlantVariant::NOMINAL
+        }
+    }
+
+    /// Scale `plant`'s inertia and friction as this variant does (Coulomb kept at most the
+    /// breakaway).
+    pub fn scale_plant(&self, plant: &mut AxisPlant) {
+        let f = &mut plant.friction;
+        plant.inertia_kg_m2 *= self.inertia_scale;
         f.static_nm *= self.static_scale;
         f.coulomb_nm = (f.coulomb_nm * self.coulomb_scale).min(f.static_nm);
         f.viscous_nm_s_per_rad *= self.viscous_scale;
+    }
+
+    /// `axis` of `cfg` as this variant: its loop (plant, gyro, delay) and its linear model.
+    pub fn apply(&self, cfg: &GimbalConfig, axis: GimbalAxis) -> (AxisLoop, LoopModel) {
+        let mut l = cfg.axis_loop(axis);
+        self.scale_plant(&mut l.plant);
         l.gyro.noise_density_rad_s_sqrt_hz *= self.gyro_noise_scale;
         l.delay_samples += self.extra_delay_samples;
         let mut m = cfg.loop_model(axis);
@@ -167,7 +186,15 @@ struct SetEvaluator<'a> {
 impl SetEvaluator<'_> {
     /// Every variant simulated under `c` (on all cores), with its margins.
     fn evaluate(&self, c: RateController) -> Result<SetEvaluation, TuneError> {
-        let margins = margins_of(&self.models, &c);
+        self.evaluate_with(c, margins_of(&self.models, &c))
+    }
+
+    /// [`Self::evaluate`] with the variants' margins under `c` already swept.
+    fn evaluate_with(
+        &self,
+        c: RateController,
+        margins: Vec<Margins>,
+    ) -> Result<SetEvaluation, TuneError> {
         let threads = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
             .min(self.loops.len().max(1));
@@ -240,8 +267,7 @@ impl SetEvaluator<'_> {
             worst_case: worst,
             min_gain_margin_db: min_gm,
             min_phase_margin_deg: min_pm,
-            margins_held: min_gm >= self.limits.min_gain_margin_db
-                && min_pm >= self.limits.min_phase_margin_deg,
+            margins_held: self.hold(&margins),
             objective_urad,
             per_variant,
         })
@@ -289,8 +315,9 @@ impl SetEvaluator<'_> {
         (d == 0.0).then_some(c)
     }
 
-    fn margins_hold(&self, c: &RateController) -> bool {
-        margins_of(&self.models, c).iter().all(|m| {
+    /// Every variant's margins at least the limits.
+    fn hold(&self, margins: &[Margins]) -> bool {
+        margins.iter().all(|m| {
             m.gain_margin_db >= self.limits.min_gain_margin_db
                 && m.phase_margin_deg >= self.limits.min_phase_margin_deg
         })
@@ -352,7 +379,7 @@ pub fn robust_tune_axis(
     let ev = evaluator(config, profile, axis, limits, set, objective)?;
     let configured = config.axis(axis).controller;
     let before = ev.evaluate(configured)?;
-    let start = if ev.margins_hold(&configured) {
+    let start = if before.margins_held {
         configured
     } else {
         ev.feasible_start(configured).ok_or_else(|| {
@@ -381,12 +408,14 @@ pub fn robust_tune_axis(
         ev.cfg.loop_rate_hz / 2.0,
         &|| simulated.get() + rejected.get() >= limits.max_evaluations,
         &mut |c| {
-            if !ev.margins_hold(&c) {
+            // The sweeps first: a candidate that loses a margin is not simulated.
+            let margins = margins_of(&ev.models, &c);
+            if !ev.hold(&margins) {
                 rejected.set(rejected.get() + 1);
                 return Ok(false);
             }
             simulated.set(simulated.get() + 1);
-            let e = ev.evaluate(c)?;
+            let e = ev.evaluate_with(c, margins)?;
             if ev.torque_ok(&e) && e.objective_urad < best.objective_urad {
                 best = e;
                 return Ok(true);

@@ -11,6 +11,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
+use eots_core::tune::robust::PlantVariant;
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::contract::identification::IdentificationReport;
 use eots_testkit::{scratch_dir, workspace_root};
@@ -22,11 +23,7 @@ fn hidden_config(scale: [(f64, f64, f64, f64); 2], seed: u64) -> GimbalConfig {
     cfg.disturbance.profile = "embedded:paper".into();
     cfg.simulation.seed = seed;
     for (axis, (j, fs, fc, c)) in GimbalAxis::ALL.into_iter().zip(scale) {
-        let p = &mut cfg.axis_mut(axis).plant;
-        p.inertia_kg_m2 *= j;
-        p.friction.static_nm *= fs;
-        p.friction.coulomb_nm *= fc;
-        p.friction.viscous_nm_s_per_rad *= c;
+        PlantVariant::mechanics(j, fs, fc, c).scale_plant(&mut cfg.axis_mut(axis).plant);
     }
     cfg.validate().unwrap();
     cfg
