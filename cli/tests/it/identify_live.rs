@@ -1,12 +1,16 @@
-//! `eots identify --live` (issue 13, items 1-2): the identifier node against a lockstep plant of
-//! a config whose inertia and friction it does not know, over DDS, recorded; the identified
-//! config written; the bag fitted offline (`eots identify BAG`) gives the same values; a plant
-//! with far less friction than expected trips the rate limit and the command fails in one line.
-//! Opens DDS: runs only inside tests/run's network namespace.
+//! `eots identify --live` (issue 13, items 1-2, 4): the identifier node against a plant whose
+//! inertia and friction it does not know, over DDS, recorded, the identified config written and
+//! the bag fitted offline (`eots identify BAG`) alike; without `--config`, on the wall clock,
+//! against a plant someone else started (what a real gimbal's driver is); a plant with far less
+//! friction than expected trips the rate limit and the command fails in one line; and the whole
+//! path from an unknown plant to verified robust gains. Opens DDS: runs only inside tests/run's
+//! network namespace.
 
 use crate::common;
 
 use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
 
 use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
 use eots_core::tune::robust::PlantVariant;
@@ -24,32 +28,16 @@ fn write_hidden(path: &Path, scale: [(f64, f64, f64, f64); 2]) -> GimbalConfig {
     cfg
 }
 
-#[test]
-fn live_identification_writes_the_config_and_the_bag_fits_alike() {
-    if !eots_testkit::dds_allowed("live_identification_writes_the_config_and_the_bag_fits_alike") {
-        return;
-    }
-    let dir = scratch_dir("identify_live");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let truth_path = dir.join("unknown_gimbal.yaml");
-    let truth = write_hidden(&truth_path, [(1.5, 1.2, 0.6, 1.8), (0.8, 0.7, 0.6, 1.3)]);
-    let out = dir.join("identified.yaml");
-    let env = [("ROS_DOMAIN_ID", "71")];
-    let live = common::json_env(
-        &[
-            "identify".as_ref(),
-            "--live".as_ref(),
-            "--config".as_ref(),
-            truth_path.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-            "--json".as_ref(),
-        ],
-        &env,
-    );
-    let identified = GimbalConfig::from_yaml(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    for axis in GimbalAxis::ALL {
+/// The identified config against the truth: inertia within 5 %, breakaway and Coulomb within
+/// 10 %, viscous within 15 %, everything else the nominal (paper) config's; the `--json` report
+/// gives the written values.
+fn check_identified(
+    axes: &[GimbalAxis],
+    identified: &GimbalConfig,
+    truth: &GimbalConfig,
+    live: &serde_json::Value,
+) {
+    for &axis in axes {
         let got = identified.axis(axis).plant;
         let want = truth.axis(axis).plant;
         let err = |g: f64, w: f64| (g / w - 1.0).abs();
@@ -72,7 +60,6 @@ fn live_identification_writes_the_config_and_the_bag_fits_alike() {
             ) < 0.15,
             "{axis:?}: {got:?}"
         );
-        // Everything else is the nominal (paper) config's.
         assert_eq!(
             identified.axis(axis).controller,
             truth.axis(axis).controller
@@ -80,10 +67,99 @@ fn live_identification_writes_the_config_and_the_bag_fits_alike() {
         let j = &live["axes"][axis.name()];
         assert_eq!(j["inertia_kg_m2"].as_f64(), Some(got.inertia_kg_m2));
     }
-    // The bag alone gives the same fit, bit for bit.
-    let bag = live["bag"].as_str().unwrap();
-    let offline = common::json_env(&["identify", bag, "--json"], &env);
-    assert_eq!(offline["axes"], live["axes"]);
+}
+
+/// Without `--config` the command starts no plant: it identifies whatever answers on the
+/// topics, on the wall clock, as it would a real gimbal's driver. Here that is a real-time
+/// `gimbal_plant` on a bench of a hidden config, started by the test; tilt only (22 s).
+#[test]
+fn live_identification_of_a_plant_already_on_the_topics_in_real_time() {
+    if !eots_testkit::dds_allowed(
+        "live_identification_of_a_plant_already_on_the_topics_in_real_time",
+    ) {
+        return;
+    }
+    let dir = scratch_dir("identify_live_real_time");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let truth_path = dir.join("gimbal_on_the_bench.yaml");
+    let truth = write_hidden(&truth_path, [(1.2, 1.1, 0.9, 1.2), (1.3, 0.8, 0.7, 1.4)]);
+    let domain = "74";
+    let plant_exe = Path::new(env!("CARGO_BIN_EXE_eots")).with_file_name("gimbal_plant");
+    let plant = Command::new(plant_exe)
+        .args([
+            "--ros-args",
+            "-p",
+            "base_at_rest:=true",
+            "-p",
+            "duration_s:=120",
+        ])
+        .arg("-p")
+        .arg(format!("config_file:={}", truth_path.display()))
+        .env("ROS_DOMAIN_ID", domain)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let _plant = KillOnDrop(plant);
+    let out = dir.join("identified.yaml");
+    let started = std::time::Instant::now();
+    let live = common::json_env(
+        &[
+            "identify".as_ref(),
+            "--live".as_ref(),
+            "--axis".as_ref(),
+            "tilt".as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--json".as_ref(),
+        ],
+        &[("ROS_DOMAIN_ID", domain)],
+    );
+    let took = started.elapsed();
+    let experiment_s = live["axes"]["tilt"]["fit"]["durations_s"]["total_s"]
+        .as_f64()
+        .unwrap();
+    // The wall clock, not lockstep: the command takes at least the experiment's length.
+    assert!(
+        took >= Duration::from_secs_f64(experiment_s),
+        "{took:?} for {experiment_s} s of experiment"
+    );
+    assert!(live["axes"].get("pan").is_none(), "{live}");
+    let identified = GimbalConfig::from_yaml(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    check_identified(&[GimbalAxis::Tilt], &identified, &truth, &live);
+    // Pan was not identified: it keeps the nominal (paper) values.
+    let paper = GimbalConfig::from_yaml(
+        &std::fs::read_to_string(workspace_root().join("launch_configs/paper.yaml")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        identified.axis(GimbalAxis::Pan).plant,
+        paper.axis(GimbalAxis::Pan).plant
+    );
+    assert!(
+        identified.description.contains("the plant on the topics"),
+        "{}",
+        identified.description
+    );
+    // The experiment ends with zero torque, in the bag as on the topic.
+    let samples = eots_io::read_topic::<eots_msgs::eots_msgs::IdentificationSample>(
+        Path::new(live["bag"].as_str().unwrap()),
+        "identification/samples",
+        eots_msgs::eots_msgs::IdentificationSample::TYPE_NAME,
+    )
+    .unwrap();
+    assert!(samples.len() > 20_000, "{} samples", samples.len());
+    assert_eq!(samples.last().unwrap().1.torque_nm, 0.0);
+}
+
+/// A child process killed when dropped: a failing test leaves no plant running.
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 #[test]
@@ -138,8 +214,10 @@ fn live_identification_that_aborts_fails_in_one_line() {
 
 /// Issue 13, item 4, the path a user walks with new hardware: an unknown plant → `identify
 /// --live` → `tune --robust` on the identified config → a lockstep run over DDS on the *true*
-/// plant with the robust gains. Its LOS jitter is within 10 % of what `tune --robust` predicted
-/// for its nominal (identified) plant, and the margins hold on the true plant.
+/// plant with the robust gains. The identified values are the true ones within the issue's
+/// bounds, and the bag alone fits to the same values. The LOS jitter on the true plant is within
+/// 10 % of what `tune --robust` predicted for its nominal (identified) plant, and the margins
+/// hold there.
 #[test]
 fn unknown_plant_to_verified_robust_gains() {
     if !eots_testkit::dds_allowed("unknown_plant_to_verified_robust_gains") {
@@ -152,7 +230,7 @@ fn unknown_plant_to_verified_robust_gains() {
     let mut truth = write_hidden(&truth_path, [(1.3, 1.2, 0.6, 1.5), (0.8, 0.9, 0.7, 1.4)]);
     let identified = dir.join("identified.yaml");
     let env = [("ROS_DOMAIN_ID", "73")];
-    common::json_env(
+    let live = common::json_env(
         &[
             "identify".as_ref(),
             "--live".as_ref(),
@@ -164,6 +242,13 @@ fn unknown_plant_to_verified_robust_gains() {
         ],
         &env,
     );
+    let identified_cfg =
+        GimbalConfig::from_yaml(&std::fs::read_to_string(&identified).unwrap()).unwrap();
+    check_identified(&GimbalAxis::ALL, &identified_cfg, &truth, &live);
+    // The bag alone gives the same fit, bit for bit.
+    let bag = live["bag"].as_str().unwrap();
+    let offline = common::json_env(&["identify", bag, "--json"], &env);
+    assert_eq!(offline["axes"], live["axes"]);
     let robust_path = dir.join("robust.yaml");
     let robust = common::json(&[
         "tune".as_ref(),

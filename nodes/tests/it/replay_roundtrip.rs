@@ -17,8 +17,6 @@ use eots_msgs::geometry_msgs::{Quaternion, Vector3};
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::std_msgs::Header;
 
-const DOMAIN: &str = "85";
-
 /// (log time ns, payload) of every message on `topic` of the MCAP files of bag `path`, in
 /// log-time order.
 fn payloads(path: &Path, topic: &str) -> Vec<(u64, Vec<u8>)> {
@@ -88,14 +86,14 @@ fn full_imu_bag(path: &Path) {
 
 /// Replays `bag` (topic `bag_topic`) at `factor` with the recorded stamps while a recorder
 /// writes `/disturbance/imu` to `out`; returns what the recorder's stats say it received.
-fn replay_and_record(bag: &Path, bag_topic: &str, factor: f64, out: &Path) -> u64 {
+fn replay_and_record(bag: &Path, bag_topic: &str, factor: f64, out: &Path, domain: &str) -> u64 {
     let stats = out.with_extension("json");
     let recorder = Command::new(env!("CARGO_BIN_EXE_recorder"))
         .args(["--ros-args", "-p"])
         .arg(format!("path:={}", out.display()))
         .args(["-p", "topics:=[/disturbance/imu]"])
         .args(["-p", &format!("stats_path:={}", stats.display())])
-        .env("ROS_DOMAIN_ID", DOMAIN)
+        .env("ROS_DOMAIN_ID", domain)
         .spawn()
         .unwrap();
     let mut recorder = common::KillOnDrop(recorder);
@@ -106,7 +104,7 @@ fn replay_and_record(bag: &Path, bag_topic: &str, factor: f64, out: &Path) -> u6
         .args(["-p", &format!("bag_topic:={bag_topic}")])
         .args(["-p", &format!("rate_factor:={factor}")])
         .args(["-p", "wait_for_reader_s:=20.0"])
-        .env("ROS_DOMAIN_ID", DOMAIN)
+        .env("ROS_DOMAIN_ID", domain)
         .status()
         .unwrap();
     // The source stays 2 s after its last sample: the recorder has everything when it exits.
@@ -148,13 +146,13 @@ fn interval_errors_us(want: &[(u64, Vec<u8>)], got: &[(u64, Vec<u8>)], factor: f
     [q(0.5), q(0.99), q(1.0)]
 }
 
-/// A → B → C: payloads identical at every step, pace as recorded.
-fn round_trip(name: &str, a: &Path, topic: &str, factor: f64) {
+/// A → B → C on `domain`: payloads identical at every step, pace as recorded.
+fn round_trip(name: &str, a: &Path, topic: &str, factor: f64, domain: &str) {
     let dir = eots_testkit::scratch_dir(&format!("nodes_replay_roundtrip/{name}"));
     let want = payloads(a, topic);
     assert!(want.len() > 1000, "{name}: {} messages", want.len());
     let b = dir.join("b/b.mcap");
-    let received = replay_and_record(a, topic, factor, &b);
+    let received = replay_and_record(a, topic, factor, &b, domain);
     let got_b = payloads(&b, "/disturbance/imu");
     assert_eq!(received, want.len() as u64, "{name}: A → B received");
     assert_eq!(got_b.len(), want.len(), "{name}: A → B recorded");
@@ -172,7 +170,7 @@ fn round_trip(name: &str, a: &Path, topic: &str, factor: f64) {
     );
 
     let c = dir.join("c/c.mcap");
-    replay_and_record(&b, "/disturbance/imu", 1.0, &c);
+    replay_and_record(&b, "/disturbance/imu", 1.0, &c, domain);
     let got_c = payloads(&c, "/disturbance/imu");
     assert_eq!(got_c.len(), got_b.len(), "{name}: B → C recorded");
     for (i, (w, g)) in got_b.iter().zip(&got_c).enumerate() {
@@ -193,15 +191,18 @@ fn record_replay_record_keeps_every_payload_byte() {
     if !eots_testkit::dds_allowed("record_replay_record_keeps_every_payload_byte") {
         return;
     }
-    // SAFETY: set before anything here opens DDS or starts threads.
-    unsafe { std::env::set_var("ROS_DOMAIN_ID", DOMAIN) };
+    // The two round trips at once, each on a domain of its own (a replay at 200-500 Hz is
+    // light work; the pace bounds hold with the other running).
     let own = eots_testkit::scratch_dir("nodes_replay_roundtrip_src").join("full_imu.mcap");
     full_imu_bag(&own);
-    round_trip("full-fields", &own, "/imu", 2.0);
+    let own_trip = std::thread::spawn(move || round_trip("full-fields", &own, "/imu", 2.0, "85"));
     if let Some(euroc) = eots_testkit::shared_file(
         "record_replay_record_keeps_every_payload_byte (EuRoC part)",
         "euroc-v1-01-easy-rosbag2-mcap",
     ) {
-        round_trip("euroc", &euroc, "/imu", 10.0);
+        round_trip("euroc", &euroc, "/imu", 10.0, "89");
+    }
+    if let Err(panic) = own_trip.join() {
+        std::panic::resume_unwind(panic);
     }
 }
