@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use eots_core::gimbal_config::GimbalAxis;
+use eots_core::identify::sequencer::BenchPlan;
 use eots_core::identify::{
     Experiment, ExperimentPlan, TestKind, TestRecord, identify, run_experiments,
 };
@@ -50,15 +51,29 @@ pub struct IdentifyArgs {
     #[arg(long, value_name = "NOMINAL.yaml")]
     pub nominal: Option<PathBuf>,
     /// With --live: where the identified gimbal config goes (the nominal config with the
-    /// identified inertia and friction).
+    /// identified inertia, friction and gyro noise density).
     #[arg(long, value_name = "OUT.yaml")]
     pub out: Option<PathBuf>,
     /// With --live: abort beyond this gyro rate, rad/s.
-    #[arg(long, value_name = "RAD_S", default_value_t = 4.0)]
+    #[arg(long, value_name = "RAD_S", default_value_t = BenchPlan::DEFAULT.max_rate_rad_s)]
     pub max_rate_rad_s: f64,
-    /// With --live: abort when a joint moves further than this from where it started, rad.
-    #[arg(long, value_name = "RAD", default_value_t = 1.5)]
+    /// With --live: abort when a joint moves further than this from where it started, rad
+    /// (a plan whose rate holds would travel further is refused before it starts).
+    #[arg(long, value_name = "RAD", default_value_t = BenchPlan::DEFAULT.max_angle_rad)]
     pub max_angle_rad: f64,
+    /// With --live: clamp every command to this, N·m (default: the nominal torque limit).
+    #[arg(long, value_name = "NM")]
+    pub max_torque_nm: Option<f64>,
+    /// With --live: at rest first (gyro bias and noise density), s.
+    #[arg(long, value_name = "S", default_value_t = BenchPlan::DEFAULT.rest_s)]
+    pub rest_s: f64,
+    /// With --live: the fastest constant-rate hold, rad/s (the others 1/2, 1/4, 1/8 of it);
+    /// each travels this times --hold-s out and back: lower it for a gimbal of short travel.
+    #[arg(long, value_name = "RAD_S", default_value_t = BenchPlan::DEFAULT.hold_max_rate_rad_s)]
+    pub hold_max_rate_rad_s: f64,
+    /// With --live: each rate hold, each way, s.
+    #[arg(long, value_name = "S", default_value_t = BenchPlan::DEFAULT.hold_s)]
+    pub hold_s: f64,
     /// With --live: folder of the node executables (default: $EOTS_NODE_DIR, else beside this
     /// `eots` binary).
     #[arg(long, value_name = "DIR")]

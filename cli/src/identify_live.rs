@@ -2,7 +2,7 @@
 //! node suite (issue 13). `--live` starts the `identifier` node and a `recorder` (and, with
 //! `--config`, a lockstep `gimbal_plant` of that config on a bench as the "unknown" gimbal),
 //! waits for the identifier, stops the rest, and writes the nominal config with the identified
-//! inertia and friction. A bag of such a run (`identification/samples`) is fitted offline the
+//! inertia, friction and gyro noise density. A bag of such a run (`identification/samples`) is fitted offline the
 //! same way.
 
 use std::collections::BTreeMap;
@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
-use eots_core::identify::sequencer::{ExperimentSettings, Sample, Sequencer};
+use eots_core::identify::sequencer::{BenchPlan, ExperimentSettings, Sample, Sequencer};
 use eots_core::identify::{AxisFit, fit_bench_experiment};
 use eots_msgs::eots_msgs::IdentificationSample;
 use eots_nodes::contract::identification::{IdentificationReport, from_message};
@@ -114,12 +114,30 @@ fn spawn(
     Ok(NodeProc { name, child, log })
 }
 
-/// Plant periods enough for every experiment of `axes` at its longest, s.
-fn longest_experiment_s(nominal: &GimbalConfig, axes: &[GimbalAxis]) -> Result<f64> {
+/// The experiments the flags ask for.
+fn bench_plan(args: &IdentifyArgs) -> BenchPlan {
+    BenchPlan {
+        rest_s: args.rest_s,
+        hold_max_rate_rad_s: args.hold_max_rate_rad_s,
+        hold_s: args.hold_s,
+        max_rate_rad_s: args.max_rate_rad_s,
+        max_angle_rad: args.max_angle_rad,
+        max_torque_nm: args.max_torque_nm.unwrap_or(0.0),
+        ..BenchPlan::DEFAULT
+    }
+}
+
+/// Plant periods enough for every experiment of `axes` at its longest, s; a plan the sequencer
+/// refuses is refused here, before any node starts.
+fn longest_experiment_s(
+    nominal: &GimbalConfig,
+    axes: &[GimbalAxis],
+    plan: &BenchPlan,
+) -> Result<f64> {
     let mut total = 0.0;
     for &axis in axes {
-        let s = ExperimentSettings::for_nominal(nominal.axis(axis), nominal.loop_rate_hz);
-        let seq = Sequencer::new(s).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let s = ExperimentSettings::planned(nominal.axis(axis), nominal.loop_rate_hz, plan);
+        let seq = Sequencer::new(s).map_err(|e| anyhow::anyhow!("{}: {e}", axis.name()))?;
         total += seq.longest_periods() as f64 / nominal.loop_rate_hz;
     }
     Ok(total)
@@ -157,7 +175,8 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
     let _ = std::fs::remove_file(&result);
     let lockstep = args.config.is_some();
     let sim = lockstep.to_string();
-    let longest_s = longest_experiment_s(&nominal.config, &which)?;
+    let plan = bench_plan(args);
+    let longest_s = longest_experiment_s(&nominal.config, &which, &plan)?;
 
     // The plant first (lockstep holds its first period until a command arrives), the recorder
     // before the identifier so that the bag has the experiment from its first period.
@@ -210,8 +229,20 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
             ("use_sim_time", sim),
             ("config_file", nominal_path),
             ("axes", axes_param.into()),
-            ("max_rate_rad_s", format!("{}", args.max_rate_rad_s)),
-            ("max_angle_rad", format!("{}", args.max_angle_rad)),
+            ("rest_s", format!("{}", plan.rest_s)),
+            ("ramps", format!("{}", plan.ramps)),
+            (
+                "sine_rate_amplitude_rad_s",
+                format!("{}", plan.sine_rate_amplitude_rad_s),
+            ),
+            (
+                "hold_max_rate_rad_s",
+                format!("{}", plan.hold_max_rate_rad_s),
+            ),
+            ("hold_s", format!("{}", plan.hold_s)),
+            ("max_rate_rad_s", format!("{}", plan.max_rate_rad_s)),
+            ("max_angle_rad", format!("{}", plan.max_angle_rad)),
+            ("max_torque_nm", format!("{}", plan.max_torque_nm)),
             ("result_path", result.display().to_string()),
         ],
         &logs,
@@ -281,7 +312,7 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
     identified.disturbance.profile =
         profile_for_written_config(&identified.disturbance.profile, args.nominal.as_deref());
     identified.description = format!(
-        "{} with the inertia and friction of {} identified by `eots identify --live` ({}; experiment in {})",
+        "{} with the inertia, friction and gyro noise of {} identified by `eots identify --live` ({}; experiment in {})",
         nominal.name,
         fits.keys().cloned().collect::<Vec<_>>().join(" and "),
         match &args.config {
@@ -296,7 +327,7 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
     Ok(())
 }
 
-/// `nominal` with each fitted axis' inertia and friction replaced.
+/// `nominal` with each fitted axis' inertia, friction and gyro noise density replaced.
 fn identified_config(
     nominal: &GimbalConfig,
     fits: &BTreeMap<String, AxisFit>,
@@ -309,6 +340,11 @@ fn identified_config(
             p.friction.static_nm = f.static_nm;
             p.friction.coulomb_nm = f.coulomb_nm;
             p.friction.viscous_nm_s_per_rad = f.viscous_nm_s_per_rad;
+            // The gyro's noise sets the loop's noise floor, so tuning needs the real one. Its
+            // bias is not written: a second at rest estimates today's power-up bias (standard
+            // error in the fit), which the next power-up does not keep.
+            cfg.axis_mut(axis).gyro.noise_density_rad_s_sqrt_hz =
+                f.gyro_noise_density_rad_s_sqrt_hz;
         }
     }
     cfg.validate()
@@ -377,17 +413,24 @@ fn print_fits(
     }
     println!("bench identification, experiment {}:", bag.display());
     println!(
-        "  {:<5} {:>14} {:>12} {:>12} {:>20} {:>9}",
-        "axis", "inertia_kg_m2", "static_nm", "coulomb_nm", "viscous_nm_s_per_rad", "time_s"
+        "  {:<5} {:>14} {:>12} {:>12} {:>20} {:>24} {:>9}",
+        "axis",
+        "inertia_kg_m2",
+        "static_nm",
+        "coulomb_nm",
+        "viscous_nm_s_per_rad",
+        "gyro_noise_rad_s_sqrt_hz",
+        "time_s"
     );
     for (axis, f) in fits {
         println!(
-            "  {:<5} {:>14.6e} {:>12.6e} {:>12.6e} {:>20.6e} {:>9.1}",
+            "  {:<5} {:>14.6e} {:>12.6e} {:>12.6e} {:>20.6e} {:>24.6e} {:>9.1}",
             axis,
             f.inertia_kg_m2,
             f.static_nm,
             f.coulomb_nm,
             f.viscous_nm_s_per_rad,
+            f.gyro_noise_density_rad_s_sqrt_hz,
             f.fit.durations_s.total_s
         );
     }

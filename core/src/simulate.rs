@@ -113,7 +113,7 @@ pub struct AxisSummary {
     pub stuck_fraction: f64,
 }
 
-fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     // Box-Muller with the portable libm, so the noise is the same on every machine; 1 - u keeps
     // the logarithm's argument in (0, 1]. Not rand_distr's `StandardNormal`: its ziggurat takes
     // the platform's `exp`/`ln` in the tails, so a seed's gyro noise (and every LOS figure the

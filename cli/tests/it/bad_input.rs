@@ -1878,6 +1878,31 @@ fn cli_missing_arguments_are_refused() {
     assert_refused(&["info"], &["BAG"]);
 }
 
+/// A bench plan that cannot work is refused before any node starts (no DDS is opened): holds
+/// that would travel past the angle limit, a rest too short for the gyro's PSD.
+#[test]
+fn identify_live_refuses_an_impossible_plan_before_it_starts() {
+    let dir = scratch_dir("bad_identify_plan");
+    let out = dir.join("identified.yaml");
+    let live = |extra: &[&str]| {
+        let mut a = vec![
+            "identify".to_string(),
+            "--live".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    assert_refused(
+        &live(&["--max-angle-rad", "0.5"]),
+        &["travel 0.800 rad", "max_angle_rad 0.5"],
+    );
+    assert_refused(&live(&["--axis", "tilt", "--hold-s=-1"]), &["tilt", "> 0"]);
+    assert_refused(&live(&["--rest-s", "0.1"]), &["rest_s 0.1", "at least 200"]);
+    assert!(!dir.join("identified_experiment").exists());
+}
+
 #[test]
 fn cli_huge_arguments_are_refused() {
     let dir = scratch_dir("bad_cli_huge");

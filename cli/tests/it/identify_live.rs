@@ -71,7 +71,8 @@ fn check_identified(
 
 /// Without `--config` the command starts no plant: it identifies whatever answers on the
 /// topics, on the wall clock, as it would a real gimbal's driver. Here that is a real-time
-/// `gimbal_plant` on a bench of a hidden config, started by the test; tilt only (22 s).
+/// `gimbal_plant` on a bench of a hidden config, started by the test; tilt only (about 25 s),
+/// with a plan for short travel.
 #[test]
 fn live_identification_of_a_plant_already_on_the_topics_in_real_time() {
     if !eots_testkit::dds_allowed(
@@ -109,12 +110,24 @@ fn live_identification_of_a_plant_already_on_the_topics_in_real_time() {
             "--live".as_ref(),
             "--axis".as_ref(),
             "tilt".as_ref(),
+            // A tilt axis of ±40° travel: slower holds keep within it.
+            "--max-angle-rad".as_ref(),
+            "0.7".as_ref(),
+            "--hold-max-rate-rad-s".as_ref(),
+            "1.5".as_ref(),
             "--out".as_ref(),
             out.as_os_str(),
             "--json".as_ref(),
         ],
         &[("ROS_DOMAIN_ID", domain)],
     );
+    let fastest_hold = live["axes"]["tilt"]["fit"]["holds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["target_rad_s"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert_eq!(fastest_hold, 1.5, "the plan reached the node");
     let took = started.elapsed();
     let experiment_s = live["axes"]["tilt"]["fit"]["durations_s"]["total_s"]
         .as_f64()

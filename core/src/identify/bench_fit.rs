@@ -22,15 +22,23 @@ pub struct AxisFit {
     pub static_nm: f64,
     pub coulomb_nm: f64,
     pub viscous_nm_s_per_rad: f64,
+    /// The gyro's white-noise density at rest, from the PSD of the rest record over
+    /// [`FitDetails::gyro_noise_band_hz`] (one-sided, as `gyro.noise_density_rad_s_sqrt_hz`).
+    pub gyro_noise_density_rad_s_sqrt_hz: f64,
     pub fit: FitDetails,
 }
 
 /// How the values came about: every intermediate a reviewer needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitDetails {
-    /// Mean and standard deviation of the gyro at rest, rad/s.
+    /// Mean and standard deviation of the gyro at rest, rad/s, and the standard error of
+    /// that mean (a bias from a second at rest is a power-up estimate, not a calibration).
     pub gyro_bias_rad_s: f64,
     pub gyro_noise_rad_s: f64,
+    pub gyro_bias_standard_error_rad_s: f64,
+    /// The band the noise density is averaged over, Hz: above what a bench's slow motion
+    /// reaches, below where a gyro's own anti-alias filter rolls off.
+    pub gyro_noise_band_hz: [f64; 2],
     /// The torque at which each ramp moved the joint, N·m; `static_nm` is their median.
     pub breakaways_nm: Vec<f64>,
     pub sines: Vec<SineFit>,
@@ -84,6 +92,39 @@ fn amplitude(x: &[f64], rate_hz: f64, f_hz: f64) -> f64 {
     2.0 * a.hypot(b) / x.len() as f64
 }
 
+/// The white-noise density of the gyro at rest, (rad/s)/√Hz, and the band it is averaged over:
+/// the mean of a Welch PSD (Hann, 50 % overlap, segments of a third of the record) between `fs/100` and
+/// `fs/4`. A PSD, not `σ / √(fs/2)`: a real gyro's internal filter removes noise near Nyquist,
+/// which the standard deviation would count as a lower density.
+fn noise_density(rest_rad_s: &[f64], rate_hz: f64) -> Result<(f64, [f64; 2]), IdentifyError> {
+    use crate::psd::{Detrend, Welch, WelchConfig, Window};
+    let segment_len = 1usize << ((rest_rad_s.len() / 3).max(32).ilog2());
+    let welch = Welch::new(WelchConfig {
+        segment_len,
+        overlap_len: segment_len / 2,
+        window: Window::Hann,
+        detrend: Detrend::Constant,
+    })
+    .map_err(|e| IdentifyError::Bad(format!("gyro noise at rest: {e}")))?;
+    let psd = welch
+        .psd(rest_rad_s, rate_hz)
+        .map_err(|e| IdentifyError::Bad(format!("gyro noise at rest: {e}")))?;
+    let band = [(rate_hz / 100.0).max(2.0 * psd.df_hz), rate_hz / 4.0];
+    let in_band: Vec<f64> = (0..psd.density.len())
+        .filter(|&k| (band[0]..=band[1]).contains(&psd.frequency_hz(k)))
+        .map(|k| psd.density[k])
+        .collect();
+    if in_band.is_empty() {
+        return Err(IdentifyError::Bad(format!(
+            "gyro noise at rest: {} samples give no PSD bin in {:.1}-{:.1} Hz",
+            rest_rad_s.len(),
+            band[0],
+            band[1]
+        )));
+    }
+    Ok((mean(in_band.into_iter()).sqrt(), band))
+}
+
 /// Fit one axis' bench experiment, sampled at `loop_rate_hz`.
 pub fn fit_bench_experiment(
     samples: &[Sample],
@@ -102,6 +143,7 @@ pub fn fit_bench_experiment(
     }
     let bias = mean(rest.iter().copied());
     let noise = mean(rest.iter().map(|r| (r - bias).powi(2))).sqrt();
+    let (noise_density, noise_band_hz) = noise_density(&rest, loop_rate_hz)?;
 
     // Eq. 5: the torque of the first sample at which the joint has moved.
     let ramps = samples
@@ -267,9 +309,12 @@ pub fn fit_bench_experiment(
         static_nm,
         coulomb_nm: coulomb,
         viscous_nm_s_per_rad: viscous,
+        gyro_noise_density_rad_s_sqrt_hz: noise_density,
         fit: FitDetails {
             gyro_bias_rad_s: bias,
             gyro_noise_rad_s: noise,
+            gyro_bias_standard_error_rad_s: noise / (rest.len() as f64).sqrt(),
+            gyro_noise_band_hz: noise_band_hz,
             breakaways_nm: breakaways,
             sines,
             inertia_spread: (hi - lo) / inertia,
@@ -278,4 +323,44 @@ pub fn fit_bench_experiment(
             durations_s: durations,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_chacha::ChaCha8Rng;
+    use rand_chacha::rand_core::SeedableRng;
+
+    /// Two seconds of white noise of density `d` at 1 kHz (the sequencer's rest), plus a
+    /// bench's slow sway: the density comes back within 8 % (its standard error is 2.6 %,
+    /// from 400 seeds with scipy's Welch), where `σ / √(fs/2)` would count the sway as noise.
+    #[test]
+    fn the_noise_density_at_rest_is_read_from_the_psd_band() {
+        let (fs, d) = (1000.0, 1.4e-4);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let sigma = d * (fs / 2.0_f64).sqrt();
+        for sway_rad_s in [0.0, 0.01] {
+            let x: Vec<f64> = (0..2000)
+                .map(|i| {
+                    let t = i as f64 / fs;
+                    sigma * crate::simulate::standard_normal(&mut rng)
+                        + sway_rad_s * (TAU * 1.5 * t).sin()
+                })
+                .collect();
+            let (got, band) = noise_density(&x, fs).unwrap();
+            assert_eq!(band, [10.0, 250.0]);
+            assert!(
+                (got / d - 1.0).abs() < 0.08,
+                "sway {sway_rad_s}: {got} vs {d}"
+            );
+            let rms = mean(x.iter().map(|v| v * v)).sqrt();
+            if sway_rad_s > 0.0 {
+                assert!(rms / (fs / 2.0).sqrt() > 2.0 * d, "the sway dominates σ");
+            }
+        }
+        assert!(
+            noise_density(&[0.0; 20], fs).is_err(),
+            "too short for a PSD bin"
+        );
+    }
 }

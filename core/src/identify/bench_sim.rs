@@ -60,6 +60,7 @@ mod tests {
     use super::*;
     use crate::gimbal_config::{GimbalAxis, GimbalConfig};
     use crate::identify::fit_bench_experiment;
+    use crate::identify::sequencer::BenchPlan;
     use crate::streams;
     use crate::tune::robust::PlantVariant;
 
@@ -91,10 +92,13 @@ mod tests {
             (0.7, 0.8, 0.5, 2.5),
             (1.8, 1.6, 1.2, 0.8),
         ];
+        // The gyro's noise density multiplier of each case.
+        let noise = [1.0, 0.5, 2.0, 1.5];
         for axis in GimbalAxis::ALL {
             let nominal = cfg.axis(axis);
             for (n, &(j, fs, fc, c)) in cases.iter().enumerate() {
-                let truth = hidden(&cfg, axis, j, fs, fc, c);
+                let mut truth = hidden(&cfg, axis, j, fs, fc, c);
+                truth.gyro.noise_density_rad_s_sqrt_hz *= noise[n];
                 assert!(
                     truth.gyro.noise_density_rad_s_sqrt_hz > 0.0,
                     "gyro noise on"
@@ -114,14 +118,20 @@ mod tests {
                 let p = truth.plant;
                 let err = |got: f64, want: f64| (got / want - 1.0).abs();
                 let report = format!("{axis:?} case {n}: {fit:#?}\ntruth {p:?}");
+                let density = truth.gyro.noise_density_rad_s_sqrt_hz;
                 println!(
-                    "{axis:?} case {n}: error J {:+.2}% Fs {:+.2}% Fc {:+.2}% c {:+.2}% ({:.1} s, spread {:.3})",
+                    "{axis:?} case {n}: error J {:+.2}% Fs {:+.2}% Fc {:+.2}% c {:+.2}% gyro noise {:+.2}% ({:.1} s, spread {:.3})",
                     100.0 * (fit.inertia_kg_m2 / p.inertia_kg_m2 - 1.0),
                     100.0 * (fit.static_nm / p.friction.static_nm - 1.0),
                     100.0 * (fit.coulomb_nm / p.friction.coulomb_nm - 1.0),
                     100.0 * (fit.viscous_nm_s_per_rad / p.friction.viscous_nm_s_per_rad - 1.0),
+                    100.0 * (fit.gyro_noise_density_rad_s_sqrt_hz / density - 1.0),
                     fit.fit.durations_s.total_s,
                     fit.fit.inertia_spread
+                );
+                assert!(
+                    err(fit.gyro_noise_density_rad_s_sqrt_hz, density) < 0.10,
+                    "gyro noise {report}"
                 );
                 assert!(
                     err(fit.inertia_kg_m2, p.inertia_kg_m2) < 0.05,
@@ -174,17 +184,34 @@ mod tests {
     #[test]
     fn the_joint_angle_limit_and_bad_inputs_abort() {
         let cfg = paper();
-        let mut settings =
-            ExperimentSettings::for_nominal(cfg.axis(GimbalAxis::Tilt), cfg.loop_rate_hz);
-        settings.limits.max_angle_rad = 0.2; // the 2 rad/s holds travel 0.8 rad
-        let run = run_on_simulated_axis(
-            &cfg.axis_loop(GimbalAxis::Tilt),
-            &cfg.timing(),
-            3,
-            17,
-            settings.clone(),
-        )
-        .unwrap();
+        let nominal = cfg.axis(GimbalAxis::Tilt);
+        // A plan whose holds would run into the angle limit is refused before it starts.
+        let short_travel = BenchPlan {
+            max_angle_rad: 0.2,
+            ..BenchPlan::default()
+        };
+        match Sequencer::new(ExperimentSettings::planned(
+            nominal,
+            cfg.loop_rate_hz,
+            &short_travel,
+        )) {
+            Err(Abort::Settings(why)) => assert!(why.contains("travel 0.800 rad"), "{why}"),
+            other => panic!("expected the plan refused, got {:?}", other.err()),
+        }
+        // Slower holds fit within 0.1 rad, and the nominal plant stays inside it...
+        let plan = BenchPlan {
+            max_angle_rad: 0.1,
+            hold_max_rate_rad_s: 0.2,
+            max_rate_rad_s: 50.0,
+            ..BenchPlan::default()
+        };
+        let settings = ExperimentSettings::planned(nominal, cfg.loop_rate_hz, &plan);
+        let tilt = cfg.axis_loop(GimbalAxis::Tilt);
+        let run = run_on_simulated_axis(&tilt, &cfg.timing(), 3, 17, settings.clone()).unwrap();
+        assert_eq!(run.aborted, None);
+        // ...but a light, slick one swings further in the sine tests: the angle limit trips.
+        let slick = hidden(&cfg, GimbalAxis::Tilt, 0.2, 0.1, 0.1, 0.1);
+        let run = run_on_simulated_axis(&slick, &cfg.timing(), 3, 17, settings.clone()).unwrap();
         assert!(
             matches!(run.aborted, Some(Abort::Angle { .. })),
             "{:?}",

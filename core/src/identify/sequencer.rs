@@ -62,8 +62,8 @@ pub struct ExperimentSettings {
     pub limits: SafetyLimits,
 }
 
-/// Target rate amplitude of the sine tests, rad/s: the inertia term dominates friction there.
-const SINE_RATE_AMPLITUDE_RAD_S: f64 = 0.5;
+/// Samples at rest the fit needs at least: the gyro noise PSD's segments and band.
+pub const MIN_REST_SAMPLES: u64 = 200;
 /// Closed-loop bandwidth of the rate holds on the nominal inertia, Hz.
 const HOLD_BANDWIDTH_HZ: f64 = 15.0;
 /// The axis counts as stopped when the smoothed rate has been under this many noise floors...
@@ -82,11 +82,62 @@ const BRAKE_S: f64 = 0.2;
 /// Samples of the moving mean that smooths the gyro for the stop and breakaway decisions.
 const SMOOTHING: usize = 10;
 
+/// What the user chooses of an axis' experiments; the torques and gains follow from the nominal
+/// axis ([`ExperimentSettings::planned`]). A gimbal whose travel is short needs slower or
+/// shorter rate holds (each travels `hold_max_rate_rad_s · hold_s` out and back).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchPlan {
+    /// At rest first (gyro bias and noise density), s.
+    pub rest_s: f64,
+    /// Breakaway ramps, alternating in direction.
+    pub ramps: usize,
+    /// Rate amplitude the sine torques are sized for on the nominal plant, rad/s: large enough
+    /// that the inertia term dominates friction.
+    pub sine_rate_amplitude_rad_s: f64,
+    /// The fastest constant-rate hold, rad/s; the others are 1/2, 1/4 and 1/8 of it.
+    pub hold_max_rate_rad_s: f64,
+    /// Each hold, in each direction, s.
+    pub hold_s: f64,
+    /// Abort beyond these; `max_torque_nm` 0 is the nominal axis' torque limit (a smaller one
+    /// clamps every command).
+    pub max_rate_rad_s: f64,
+    pub max_angle_rad: f64,
+    pub max_torque_nm: f64,
+}
+
+impl BenchPlan {
+    /// Ramps to 3× the breakaway torque in 3 s, sines at 2, 4 and 8 Hz for a 0.5 rad/s rate
+    /// amplitude, holds at 0.25-2 rad/s for 0.4 s: about 24 s per axis on the paper gimbal.
+    pub const DEFAULT: BenchPlan = BenchPlan {
+        rest_s: 2.0,
+        ramps: 4,
+        sine_rate_amplitude_rad_s: 0.5,
+        hold_max_rate_rad_s: 2.0,
+        hold_s: 0.4,
+        max_rate_rad_s: 4.0,
+        max_angle_rad: 1.5,
+        max_torque_nm: 0.0,
+    };
+}
+
+impl Default for BenchPlan {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
 impl ExperimentSettings {
     /// Settings for an axis whose nominal values (a datasheet, a CAD model, the config of a
-    /// similar gimbal) are `nominal`: ramps to 3× its breakaway torque in 3 s, sines at 2, 4 and
-    /// 8 Hz sized for a 0.5 rad/s rate amplitude, holds at 0.25-2 rad/s.
+    /// similar gimbal) are `nominal`, with the default [`BenchPlan`].
     pub fn for_nominal(nominal: &AxisConfig, loop_rate_hz: f64) -> Self {
+        Self::planned(nominal, loop_rate_hz, &BenchPlan::default())
+    }
+
+    /// Settings for the nominal axis `nominal` and the user's `plan`: ramps at the nominal
+    /// breakaway torque per second up to 3× it, sines at 2, 4 and 8 Hz sized for the plan's rate
+    /// amplitude, hold gains for a 15 Hz rate loop on the nominal inertia.
+    pub fn planned(nominal: &AxisConfig, loop_rate_hz: f64, plan: &BenchPlan) -> Self {
         let j = nominal.plant.inertia_kg_m2;
         let f = nominal.plant.friction;
         let sine_hz = vec![2.0, 4.0, 8.0];
@@ -95,28 +146,35 @@ impl ExperimentSettings {
             .map(|&hz| {
                 let w = TAU * hz;
                 let reactive = j * w;
-                SINE_RATE_AMPLITUDE_RAD_S * reactive.hypot(f.viscous_nm_s_per_rad)
+                plan.sine_rate_amplitude_rad_s * reactive.hypot(f.viscous_nm_s_per_rad)
                     + 4.0 / PI * f.coulomb_nm
             })
             .collect();
         let wc = TAU * HOLD_BANDWIDTH_HZ;
+        let torque_limit = nominal.actuator.torque_limit_nm;
         ExperimentSettings {
             loop_rate_hz,
-            rest_s: 1.0,
+            rest_s: plan.rest_s,
             ramp_slope_nm_per_s: f.static_nm,
             ramp_max_nm: 3.0 * f.static_nm,
-            ramps: 4,
+            ramps: plan.ramps,
             sine_hz,
             sine_torque_nm,
             sine_periods: 12,
-            hold_rates_rad_s: vec![0.25, 0.5, 1.0, 2.0],
-            hold_s: 0.4,
+            hold_rates_rad_s: [8.0, 4.0, 2.0, 1.0]
+                .map(|d| plan.hold_max_rate_rad_s / d)
+                .to_vec(),
+            hold_s: plan.hold_s,
             hold_kp_nm_s_per_rad: j * wc,
             hold_ki_nm_per_rad: j * wc * wc / 5.0,
             limits: SafetyLimits {
-                max_torque_nm: nominal.actuator.torque_limit_nm,
-                max_rate_rad_s: 4.0,
-                max_angle_rad: 1.5,
+                max_torque_nm: if plan.max_torque_nm > 0.0 {
+                    plan.max_torque_nm.min(torque_limit)
+                } else {
+                    torque_limit
+                },
+                max_rate_rad_s: plan.max_rate_rad_s,
+                max_angle_rad: plan.max_angle_rad,
             },
         }
     }
@@ -294,6 +352,26 @@ impl Sequencer {
             return Err(Abort::Settings(
                 "sine frequencies, torques and hold rates must be > 0".into(),
             ));
+        }
+        if s.periods(s.rest_s) < MIN_REST_SAMPLES {
+            return Err(Abort::Settings(format!(
+                "rest_s {} s is {} samples at {} Hz; the gyro noise PSD needs at least \
+                 {MIN_REST_SAMPLES}",
+                s.rest_s,
+                s.periods(s.rest_s),
+                s.loop_rate_hz
+            )));
+        }
+        // Each hold turns the axis out by rate · hold_s and back: refuse a plan that would run
+        // into the angle limit instead of aborting half-way through it.
+        let fastest = s.hold_rates_rad_s.iter().copied().fold(0.0, f64::max);
+        let travel_rad = fastest * s.hold_s;
+        if travel_rad >= s.limits.max_angle_rad {
+            return Err(Abort::Settings(format!(
+                "the rate holds travel {travel_rad:.3} rad ({fastest} rad/s for {} s), beyond \
+                 max_angle_rad {}: lower the hold rate or the hold time",
+                s.hold_s, s.limits.max_angle_rad
+            )));
         }
         Ok(Sequencer {
             settings,

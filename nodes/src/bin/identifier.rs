@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use eots_core::gimbal_config::GimbalAxis;
 use eots_core::identify::fit_bench_experiment;
-use eots_core::identify::sequencer::{Command, ExperimentSettings, Sequencer};
+use eots_core::identify::sequencer::{BenchPlan, Command, ExperimentSettings, Sequencer};
 use eots_msgs::eots_msgs::IdentificationSample;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
@@ -31,6 +31,9 @@ use ros2_client::{Publisher, Subscription};
 
 const NAME: &str = "identifier";
 
+/// The parameters' defaults: the core's default plan.
+const PLAN: BenchPlan = BenchPlan::DEFAULT;
+
 /// How long the last commands and samples get to reach reliable readers (the plant, a
 /// recorder) before the writers go away with the process.
 const LINGER: Duration = Duration::from_millis(300);
@@ -43,21 +46,43 @@ fn specs() -> Vec<ParamSpec> {
             "nominal gimbal config the experiments are sized from (\"\": the embedded paper config)",
         ),
         params::string("axes", "both", "axes to identify, in turn: pan, tilt or both"),
+        params::double("rest_s", PLAN.rest_s, "at rest first (gyro bias and noise density), s")
+            .range(0.2, 60.0),
+        params::integer("ramps", PLAN.ramps as i64, "breakaway ramps, alternating in direction")
+            .int_range(1, 20),
+        params::double(
+            "sine_rate_amplitude_rad_s",
+            PLAN.sine_rate_amplitude_rad_s,
+            "rate amplitude the 2/4/8 Hz sine torques are sized for on the nominal plant, rad/s",
+        )
+        .range(0.01, 10.0),
+        params::double(
+            "hold_max_rate_rad_s",
+            PLAN.hold_max_rate_rad_s,
+            "fastest constant-rate hold, rad/s (the others 1/2, 1/4, 1/8 of it)",
+        )
+        .range(0.01, 50.0),
+        params::double(
+            "hold_s",
+            PLAN.hold_s,
+            "each rate hold, each way, s (it travels hold_max_rate_rad_s * hold_s out and back)",
+        )
+        .range(0.05, 10.0),
         params::double(
             "max_rate_rad_s",
-            4.0,
+            PLAN.max_rate_rad_s,
             "abort when |gyro rate - bias| exceeds this, rad/s",
         )
         .range(0.01, 100.0),
         params::double(
             "max_angle_rad",
-            1.5,
+            PLAN.max_angle_rad,
             "abort when a joint moves further than this from where it started, rad",
         )
         .range(1e-4, 100.0),
         params::double(
             "max_torque_nm",
-            0.0,
+            PLAN.max_torque_nm,
             "clamp every command to this, N·m (0: the config's torque limit)",
         )
         .range(0.0, 1e3),
@@ -209,14 +234,18 @@ fn run() -> Result<(), NodeError> {
         }
         Ok(())
     };
+    let plan = BenchPlan {
+        rest_s: node.param_f64("rest_s"),
+        ramps: node.param_i64("ramps") as usize,
+        sine_rate_amplitude_rad_s: node.param_f64("sine_rate_amplitude_rad_s"),
+        hold_max_rate_rad_s: node.param_f64("hold_max_rate_rad_s"),
+        hold_s: node.param_f64("hold_s"),
+        max_rate_rad_s: node.param_f64("max_rate_rad_s"),
+        max_angle_rad: node.param_f64("max_angle_rad"),
+        max_torque_nm: node.param_f64("max_torque_nm"),
+    };
     for axis in which {
-        let mut settings = ExperimentSettings::for_nominal(cfg.axis(axis), cfg.loop_rate_hz);
-        settings.limits.max_rate_rad_s = node.param_f64("max_rate_rad_s");
-        settings.limits.max_angle_rad = node.param_f64("max_angle_rad");
-        let max_torque = node.param_f64("max_torque_nm");
-        if max_torque > 0.0 {
-            settings.limits.max_torque_nm = max_torque.min(settings.limits.max_torque_nm);
-        }
+        let settings = ExperimentSettings::planned(cfg.axis(axis), cfg.loop_rate_hz, &plan);
         let mut seq = Sequencer::new(settings).map_err(|e| NodeError(e.to_string()))?;
         node.info(&format!(
             "identifying {}, experiments sized from {}, at most {:.0} s",

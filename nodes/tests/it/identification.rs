@@ -1,9 +1,9 @@
 //! Bench identification over DDS (issue 13): the `identifier` node against the lockstep
 //! `gimbal_plant` on a bench (`base_at_rest`), the plant built from configs whose inertia and
 //! friction the identifier does not know (it sizes its experiments from the paper config), gyro
-//! noise on. Both axes of each must come out within 5 % (inertia), 10 % (breakaway, Coulomb) and
-//! 15 % (viscous), and the last command must be zero torque. Opens DDS: runs only inside
-//! tests/run's network namespace.
+//! noise on. Both axes of each must come out within 5 % (inertia), 10 % (breakaway, Coulomb,
+//! gyro noise density) and 15 % (viscous), and the last command must be zero torque. Opens DDS:
+//! runs only inside tests/run's network namespace.
 
 use crate::common;
 
@@ -119,6 +119,14 @@ fn identify_hidden_plant(
                 "viscous",
                 err(fit.viscous_nm_s_per_rad, p.friction.viscous_nm_s_per_rad),
                 0.15,
+            ),
+            (
+                "gyro noise",
+                err(
+                    fit.gyro_noise_density_rad_s_sqrt_hz,
+                    truth.axis(axis).gyro.noise_density_rad_s_sqrt_hz,
+                ),
+                0.10,
             ),
         ];
         lines.push(format!(
