@@ -17,13 +17,13 @@ use eots_core::identify::{AxisFit, fit_bench_experiment};
 use eots_msgs::eots_msgs::IdentificationSample;
 use eots_nodes::contract::identification::{IdentificationReport, from_message};
 use eots_nodes::contract::topics;
-use nix::sys::signal::{Signal, kill};
-use nix::unistd::Pid;
+use nix::sys::signal::Signal;
 use serde_json::json;
 
 use crate::args::profile_for_written_config;
 use crate::gimbal_cmd::load_config;
 use crate::identify_cmd::{IdentifyArgs, IdentifyAxis};
+use crate::node_process::{die_with_this_process, node_bin, signal};
 
 /// Topics the experiment's bag keeps.
 const RECORDED: [&str; 4] = [
@@ -50,7 +50,7 @@ impl NodeProc {
         if let Ok(Some(status)) = self.child.try_wait() {
             return Some(status);
         }
-        let _ = kill(Pid::from_raw(self.child.id() as i32), Signal::SIGINT);
+        signal(&self.child, Signal::SIGINT);
         let until = Instant::now() + grace;
         while Instant::now() < until {
             if let Ok(Some(status)) = self.child.try_wait() {
@@ -89,17 +89,12 @@ fn spawn(
     params: &[(&str, String)],
     logs: &Path,
 ) -> Result<NodeProc> {
-    let exe = dir.join(name);
-    if !exe.is_file() {
-        bail!(
-            "{}: no such node executable (build with `cargo build --workspace`, or give --node-dir)",
-            exe.display()
-        );
-    }
+    let exe = node_bin(dir, name)?;
     let log = logs.join(format!("{name}.log"));
     let file =
         std::fs::File::create(&log).with_context(|| format!("{}: cannot create", log.display()))?;
     let mut cmd = Command::new(&exe);
+    die_with_this_process(&mut cmd);
     cmd.arg("--ros-args");
     // An empty value is the node's default (a `-p name:=` without one is refused).
     for (k, v) in params.iter().filter(|(_, v)| !v.is_empty()) {
@@ -283,19 +278,20 @@ pub fn run_live(args: &IdentifyArgs) -> Result<()> {
     let report: Option<IdentificationReport> = std::fs::read_to_string(&result)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
+    // An abort, or a stop by a signal: either way the experiment is unfinished.
+    if let Some(a) = report.as_ref().and_then(|r| r.aborted.as_ref()) {
+        bail!(
+            "identification of {} aborted (zero torque commanded): {}; experiment kept in {}",
+            a.axis,
+            a.reason,
+            bag_dir.display()
+        );
+    }
     if !status.success() {
-        match report.as_ref().and_then(|r| r.aborted.as_ref()) {
-            Some(a) => bail!(
-                "identification of {} aborted (zero torque commanded): {}; experiment kept in {}",
-                a.axis,
-                a.reason,
-                bag_dir.display()
-            ),
-            None => bail!(
-                "the identifier failed ({status}): {}",
-                identifier.last_words()
-            ),
-        }
+        bail!(
+            "the identifier failed ({status}): {}",
+            identifier.last_words()
+        );
     }
     let Some(report) = report else {
         bail!("{}: the identifier wrote no result", result.display());

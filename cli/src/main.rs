@@ -11,6 +11,7 @@ mod identify_cmd;
 mod identify_live;
 mod info_cmd;
 mod launch;
+mod node_process;
 mod paper_cmd;
 mod plot;
 mod progress;

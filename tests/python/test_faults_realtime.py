@@ -7,7 +7,9 @@ measured against a fault-free run of the same launch config made in this module:
 (c) the recorder SIGKILLed and restarted: nothing recorded before the kill is lost;
 (d) the launcher SIGKILLed: every node gone within 2 s, their files finished;
 (e) a full disk: the recording stops with one line, stabilization runs to the end, and the run
-    report is complete or the run fails loudly.
+    report is complete or the run fails loudly;
+(f) `eots identify --live` SIGKILLed mid-experiment on a gimbal it did not start: its nodes stop,
+    the last command is zero torque, the bag is finished.
 
 Every run lasts long enough after its fault to see a stall that starts late: a dead reliable
 reader used to stall the gyro 8.2 s after the kill, until its lease expired (20 s for rclpy,
@@ -647,3 +649,98 @@ def test_e_full_run_disk_fails_the_run_loudly(tmp_path, ros_domain_id):
     assert report is not None, "the report must still reach stdout"
     assert "No space left on device" in stderr, stderr[-3000:]
     assert last.startswith("eots: error:") or "error" in last, last
+
+
+# ---- (f) ----
+
+def effort_logger(domain_id, path, log):
+    """An rclpy subscriber of /gimbal/effort_command (reliable, as a gimbal driver would read
+    it) writing each command's arrival time and torques to `path`."""
+    script = (
+        "import sys, time, rclpy\n"
+        "from std_msgs.msg import Float64MultiArray\n"
+        "rclpy.init()\n"
+        "n = rclpy.create_node('effort_log')\n"
+        f"out = open({str(path)!r}, 'w', buffering=1)\n"
+        "def cb(m):\n"
+        "    out.write(f'{time.time():.6f} ' + ' '.join(repr(v) for v in m.data) + '\\n')\n"
+        "n.create_subscription(Float64MultiArray, '/gimbal/effort_command', cb, 1000)\n"
+        "print('subscribed', flush=True)\n"
+        "rclpy.spin(n)\n")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.Popen([*_DIE_WITH_US, sys.executable, "-c", script], env=env,
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def test_f_killed_identify_live_leaves_the_gimbal_at_zero_torque(tmp_path, ros_domain_id):
+    """`eots identify --live` against a gimbal it did not start (a real-time gimbal_plant here,
+    a real gimbal's driver in the field) SIGKILLed in the middle of its sine tests: the identifier
+    and recorder it started stop within 2 s, the last command on the topic is zero torque and
+    none follows it for 10 s, and the experiment's bag is finished with what was recorded."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    efforts = tmp_path / "efforts.txt"
+    with open(tmp_path / "plant.log", "w") as plant_log, \
+            open(tmp_path / "logger.log", "w") as logger_log:
+        plant = subprocess.Popen(
+            [*_DIE_WITH_US, str(node_bin("gimbal_plant")), "--ros-args", "-p",
+             "base_at_rest:=true", "-p", "duration_s:=60"],
+            env=env, stdout=plant_log, stderr=subprocess.STDOUT, start_new_session=True)
+        logger = effort_logger(ros_domain_id, efforts, logger_log)
+        try:
+            deadline = time.time() + 20
+            while "subscribed" not in (tmp_path / "logger.log").read_text():
+                assert time.time() < deadline, "the rclpy effort logger did not start"
+                time.sleep(0.1)
+            with open(tmp_path / "identify.log", "w") as id_log:
+                ident = subprocess.Popen(
+                    [*_DIE_WITH_US, str(eots_bin()), "identify", "--live", "--axis", "pan",
+                     "--out", str(tmp_path / "id.yaml")],
+                    env=env, stdout=id_log, stderr=subprocess.STDOUT, start_new_session=True)
+                # 2 s at rest, about 4 s of ramps: the sines run from about 6-7 s to 17 s.
+                t0 = time.time()
+                time.sleep(10.0)
+                nodes = children_of(ident.pid)
+                assert {"identifier", "recorder"} <= set(nodes), nodes
+                os.kill(ident.pid, signal.SIGKILL)
+                t_kill = time.time()
+                ident.wait(5)
+            gone_at = {}
+            while time.time() < t_kill + 10 and len(gone_at) < len(nodes):
+                for comm, pid in nodes.items():
+                    if comm not in gone_at and not pid_alive(pid):
+                        gone_at[comm] = time.time() - t_kill
+                time.sleep(0.01)
+            # Watch the topic long enough to see a command that comes late.
+            time.sleep(max(0.0, t_kill + 10.0 - time.time()))
+        finally:
+            for p in (logger, plant):
+                p.send_signal(signal.SIGINT)
+            for p in (logger, plant):
+                try:
+                    p.wait(10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+    rows = [line.split() for line in efforts.read_text().splitlines() if line.strip()]
+    times = np.array([float(r[0]) for r in rows])
+    pan = np.array([float(r[1]) for r in rows])
+    before = pan[times < t_kill]
+    after = times[times > t_kill + max(gone_at.values(), default=0.0)]
+    print(f"\nidentify --live SIGKILLed {t_kill - t0:.1f} s in: nodes gone after (s) {gone_at}; "
+          f"{len(rows)} commands seen, the last {rows[-1][1:]} at kill + {times[-1] - t_kill:.3f} s; "
+          f"largest pan torque before the kill {np.abs(before).max():.4g} N·m")
+    assert set(gone_at) == set(nodes), f"still running 10 s later: {set(nodes) - set(gone_at)}"
+    assert max(gone_at.values()) <= 2.0, gone_at
+    assert np.abs(before).max() > 1e-3, "the kill came before the experiment drove the axis"
+    assert [float(v) for v in rows[-1][1:]] == [0.0, 0.0], rows[-5:]
+    assert len(after) == 0, f"{len(after)} commands after the identifier was gone"
+    # The recorder finished the bag (SIGTERM from the kernel): readable, with the experiment.
+    bag = tmp_path / "id_experiment"
+    assert not list(bag.glob("*.partial")), sorted(p.name for p in bag.iterdir())
+    with open(bag / "experiment.mcap", "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None and summary.statistics.message_count > 10_000
+    result = json.loads((tmp_path / "id_logs" / "identifier.json").read_text())
+    assert "stopped by a signal during sine test" in result["aborted"]["reason"], result
+    assert not (tmp_path / "id.yaml").exists()

@@ -1,14 +1,16 @@
 //! The node processes: spawning one with its parameters and logs, and stopping them.
 
-use nix::sys::signal::Signal::{self, SIGINT, SIGKILL};
-use nix::unistd::Pid;
+use nix::sys::signal::Signal::{SIGINT, SIGKILL};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
+
+pub(super) use crate::node_process::{describe_exit, node_bin};
+use crate::node_process::{die_with_this_process, signal};
 
 /// A supervised node process.
 pub(super) struct Proc {
@@ -38,52 +40,15 @@ pub(super) fn unix_s() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
-/// An exit as a person reads it: the code, or the signal that ended the process.
-pub(super) fn describe_exit(status: std::process::ExitStatus) -> String {
-    use std::os::unix::process::ExitStatusExt;
-    match (status.code(), status.signal()) {
-        (Some(code), _) => format!("exited with code {code}"),
-        (None, Some(sig)) => format!("killed by signal {sig}"),
-        (None, None) => "ended".to_string(),
-    }
-}
-
-pub(super) fn node_bin(dir: &Path, exe: &str) -> Result<PathBuf> {
-    let p = dir.join(exe);
-    if !p.is_file() {
-        bail!(
-            "{}: node executable not found (build the suite: cargo build --release)",
-            p.display()
-        );
-    }
-    Ok(p)
-}
-
 pub(super) fn spawn(
     bin_dir: &Path,
     p: &mut Proc,
     logs: &Path,
     env: &[(String, String)],
 ) -> Result<()> {
-    use std::os::unix::process::CommandExt;
     let bin = node_bin(bin_dir, &p.entry.executable)?;
-    let launcher = Pid::from_raw(std::process::id() as i32);
     let mut command = Command::new(&bin);
-    // SAFETY: runs in the forked child before exec and only makes async-signal-safe calls
-    // (prctl, getppid), allocating nothing: another thread may have held the allocator at the
-    // fork.
-    unsafe {
-        command.pre_exec(move || {
-            // A launcher that dies (SIGKILL, a crash) takes its nodes with it: each gets SIGTERM
-            // and finishes its files, instead of running on as an orphan.
-            nix::sys::prctl::set_pdeathsig(Signal::SIGTERM)?;
-            // The launcher may have died between fork and prctl: then nobody would signal us.
-            if nix::unistd::getppid() != launcher {
-                return Err(nix::errno::Errno::ESRCH.into());
-            }
-            Ok(())
-        });
-    }
+    die_with_this_process(&mut command);
     let mut child = command
         .args(["--ros-args", "-r"])
         .arg(format!("__node:={}", p.name))
@@ -150,11 +115,6 @@ pub(super) fn spawn(
     p.child = Some(child);
     p.exit_code = None;
     Ok(())
-}
-
-pub(super) fn signal(child: &Child, sig: Signal) {
-    // A pid we spawned and have not reaped yet, so it is still ours.
-    let _ = nix::sys::signal::kill(Pid::from_raw(child.id() as i32), sig);
 }
 
 use super::config::NodeEntry;

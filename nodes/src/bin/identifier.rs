@@ -254,15 +254,31 @@ fn run() -> Result<(), NodeError> {
             seq.longest_periods() as f64 / cfg.loop_rate_hz
         ));
         let i = axis as usize;
+        // Stopped by SIGINT/SIGTERM (a Ctrl-C, `eots identify --live` gone): zero torque, and
+        // a result that says the experiment is unfinished, so nobody takes it for a fit.
+        let stopped = |io: &Io, report: &mut IdentificationReport, seq: &Sequencer| {
+            io.command(&node, [0.0; 2]);
+            let during = seq
+                .samples()
+                .last()
+                .map_or("its start".to_string(), |s| s.phase.to_string());
+            let reason = format!("stopped by a signal during {during}");
+            node.warn(&format!("{}: {reason}, zero torque commanded", axis.name()));
+            report.aborted = Some(AbortRecord {
+                axis: axis.name().to_string(),
+                reason,
+            });
+            let written = finish(report);
+            std::thread::sleep(LINGER);
+            written
+        };
         loop {
             let Some(imu) = io.next_gyro(&node)? else {
-                io.command(&node, [0.0; 2]);
-                return finish(&report);
+                return stopped(&io, &mut report, &seq);
             };
             let stamp = imu.header.stamp.to_nanos();
             let Some(joints) = io.joints_at(&node, stamp)? else {
-                io.command(&node, [0.0; 2]);
-                return finish(&report);
+                return stopped(&io, &mut report, &seq);
             };
             let rates = axes::payload_rates(&imu);
             let command = seq.step(rates[i], joints[i]);
