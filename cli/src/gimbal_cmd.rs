@@ -10,6 +10,7 @@ use clap::{Args, ValueEnum};
 use eots_core::controller::ControllerShape;
 use eots_core::gimbal_config::{GimbalAxis, shape_from_key};
 use eots_core::lti::{logspace_hz, low_frequency_type};
+use eots_core::series::BodyAxis;
 use eots_core::stabilization;
 use serde_json::json;
 
@@ -243,17 +244,16 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
             }
             cfg.validate()
                 .with_context(|| format!("{} with {}", loaded.name, path.display()))?;
-            let base = |axis: GimbalAxis| {
+            let [roll, pitch, yaw] = BodyAxis::ALL.map(|b| {
                 stabilization::resample_linear(
-                    record.axis(cfg.axis(axis).base_axis),
+                    record.axis(b),
                     record.sample_rate_hz,
                     cfg.plant_rate_hz,
                     cfg.simulation.duration_s,
                 )
-            };
-            let bases = [base(GimbalAxis::Pan), base(GimbalAxis::Tilt)];
+            });
             (
-                stabilization::run_with_base_rates(cfg, &bases)?,
+                stabilization::run_with_body_rates(cfg, [&roll, &pitch, &yaw])?,
                 format!("{} ({}, {})", path.display(), log.format, log.source),
             )
         }
@@ -313,6 +313,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                 "config": loaded.name, "controller": shape.key(), "disturbance": disturbance,
                 "duration_s": cfg.simulation.duration_s, "settle_s": cfg.simulation.settle_s,
                 "seed": cfg.simulation.seed, "axes": axes_json,
+                "kinematics": cfg.kinematics.map(|k| json!({
+                    "model": "3d", "pan_rad": k.pan_rad, "tilt_rad": k.tilt_rad,
+                })),
             })
         );
         return Ok(());

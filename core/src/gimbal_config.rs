@@ -77,6 +77,29 @@ pub struct GimbalConfig {
     /// Bounds of the plant set `eots tune --robust` tunes against (absent: the defaults).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robust_tuning: Option<VariantBounds>,
+    /// Both axes on a base turning in roll, pitch and yaw, the gimbal pointed at these joint
+    /// angles (absent: each axis alone on its `base_axis`, the paper's model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kinematics: Option<KinematicsConfig>,
+}
+
+/// The 3-D model of [`crate::gimbal_sim`]: where the gimbal points relative to the drone at
+/// t = 0, as joint angles (REP-103: pan about the drone's up axis, to the left; tilt about the
+/// pan frame's y, down). The LOS error is taken against that direction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KinematicsConfig {
+    pub pan_rad: f64,
+    pub tilt_rad: f64,
+}
+
+impl KinematicsConfig {
+    pub fn joints(&self) -> crate::kinematics::JointAngles {
+        crate::kinematics::JointAngles {
+            pan_rad: self.pan_rad,
+            tilt_rad: self.tilt_rad,
+        }
+    }
 }
 
 /// How far the plant may be from the config's, for `eots tune --robust`
@@ -267,6 +290,43 @@ impl GimbalConfig {
                     "robust_tuning.extra_delay_samples",
                     format!("at most 10, got {}", b.extra_delay_samples),
                 ));
+            }
+        }
+        if let Some(k) = &self.kinematics {
+            if !(k.pan_rad.is_finite() && k.pan_rad.abs() <= std::f64::consts::TAU) {
+                return Err(invalid(
+                    "kinematics.pan_rad",
+                    format!("a finite angle within ±2π, got {}", k.pan_rad),
+                ));
+            }
+            // The pan loop's secant correction, 1/cos θ, grows without bound toward the zenith
+            // and the nadir (gimbal lock); 80° is already a gain of 5.8.
+            let max_tilt = 80f64.to_radians();
+            if !(k.tilt_rad.is_finite() && k.tilt_rad.abs() <= max_tilt) {
+                return Err(invalid(
+                    "kinematics.tilt_rad",
+                    format!(
+                        "within ±{max_tilt:.3} rad (80°: the pan loop's secant correction grows \
+                         without bound toward ±90°), got {}",
+                        k.tilt_rad
+                    ),
+                ));
+            }
+            for (axis, want) in [
+                (GimbalAxis::Pan, BodyAxis::Yaw),
+                (GimbalAxis::Tilt, BodyAxis::Pitch),
+            ] {
+                if self.axis(axis).base_axis != want {
+                    return Err(invalid(
+                        format!("{}.base_axis", axis.name()),
+                        format!(
+                            "with kinematics the base axes follow from the geometry ({} ← {}); got {}",
+                            axis.name(),
+                            want.name(),
+                            self.axis(axis).base_axis.name()
+                        ),
+                    ));
+                }
             }
         }
         // A gimbal loop runs at kHz; a simulated second must stay a few million plant steps.

@@ -28,8 +28,9 @@
 //! [`axis_profile`] (one axis' bands), [`combine`] (several flights), [`profile`] (the YAML
 //! profile), [`synth`] (Eq. 3 and random-phase), [`streams`] (which random stream draws what),
 //! [`stats`], [`paper`] (the paper's own tables); then the loop: [`lti`], [`controller`],
-//! [`plant`], [`rate_loop`], [`simulate`], [`los_statistics`], [`stability`],
-//! [`stabilization`], [`gimbal_config`], [`identify`], [`tune`].
+//! [`plant`], [`rate_loop`], [`simulate`], [`kinematics`] and [`gimbal_sim`] (the two-axis gimbal in 3-D),
+//! [`los_statistics`], [`stability`], [`stabilization`], [`gimbal_config`], [`identify`],
+//! [`tune`].
 //!
 //! # The paper, item by item
 //!
@@ -57,7 +58,9 @@ pub mod bands;
 pub mod combine;
 pub mod controller;
 pub mod gimbal_config;
+pub mod gimbal_sim;
 pub mod identify;
+pub mod kinematics;
 pub mod los_statistics;
 pub mod lti;
 pub mod paper;

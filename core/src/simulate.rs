@@ -222,9 +222,16 @@ impl AxisSim {
     /// Sample the gyro at the start of a period (bandwidth, bias, noise), rad/s. Call once per
     /// period, before [`advance`](Self::advance).
     pub fn sample_gyro(&mut self) -> f64 {
+        self.sample_gyro_sensing(self.state.rate_rad_s)
+    }
+
+    /// [`sample_gyro`](Self::sample_gyro) of a gyro that senses `sensed_rad_s` rather than the
+    /// axis' own inertial rate: a payload gyro on a gimbal pointed off its axes also feels the
+    /// base motion the kinematics project onto it ([`crate::gimbal_sim`]).
+    pub fn sample_gyro_sensing(&mut self, sensed_rad_s: f64) -> f64 {
         self.gyro_filtered = match self.gyro_pole {
-            Some(q) => q * self.gyro_filtered + (1.0 - q) * self.state.rate_rad_s,
-            None => self.state.rate_rad_s,
+            Some(q) => q * self.gyro_filtered + (1.0 - q) * sensed_rad_s,
+            None => sensed_rad_s,
         };
         let noise = if self.noise_sigma > 0.0 {
             self.noise_sigma * standard_normal(&mut self.rng)
@@ -300,7 +307,7 @@ pub fn simulate_axis(
 }
 
 impl AxisTrace {
-    fn with_capacity(loop_rate_hz: f64, periods: usize) -> Self {
+    pub(crate) fn with_capacity(loop_rate_hz: f64, periods: usize) -> Self {
         let series = || Vec::with_capacity(periods);
         Self {
             loop_rate_hz,

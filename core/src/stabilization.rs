@@ -2,8 +2,10 @@
 //! profile drives pan and tilt through their loops.
 
 use crate::gimbal_config::{GimbalAxis, GimbalConfig};
+use crate::gimbal_sim::{BaseRates, simulate_gimbal};
 use crate::lti::Margins;
 use crate::profile::DisturbanceProfile;
+use crate::series::BodyAxis;
 use crate::simulate::{AxisSummary, AxisTrace, SimError, simulate_axis};
 use crate::synth::{SynthError, synthesize};
 
@@ -25,39 +27,108 @@ pub struct AxisRun {
     pub margins: Margins,
 }
 
-/// The drone rate acting on `axis`, at the plant rate, one sample more than the run's periods.
-pub fn base_rate(
+/// The drone's rate about `body`, at the plant rate, one sample more than the run's periods.
+pub fn body_rate(
     config: &GimbalConfig,
     profile: &DisturbanceProfile,
-    axis: GimbalAxis,
+    body: BodyAxis,
 ) -> Result<Vec<f64>, SynthError> {
-    let a = config.axis(axis);
     let duration = config.simulation.duration_s + 1.0 / config.plant_rate_hz;
     Ok(synthesize(
-        &profile.axes.get(a.base_axis).bands,
+        &profile.axes.get(body).bands,
         duration,
         config.plant_rate_hz,
         config.disturbance.seed,
-        crate::streams::disturbance(a.base_axis),
+        crate::streams::disturbance(body),
         config.disturbance.method,
     )?
     .samples)
 }
 
-/// Simulate both axes of `config` under `profile`.
+/// The drone rate acting on `axis` in the per-axis model (its `base_axis`), at the plant rate.
+pub fn base_rate(
+    config: &GimbalConfig,
+    profile: &DisturbanceProfile,
+    axis: GimbalAxis,
+) -> Result<Vec<f64>, SynthError> {
+    body_rate(config, profile, config.axis(axis).base_axis)
+}
+
+/// Simulate both axes of `config` under `profile`: per axis, or in 3-D when the config has
+/// `kinematics` (then roll is synthesized too).
 pub fn run(
     config: &GimbalConfig,
     profile: &DisturbanceProfile,
 ) -> Result<Vec<AxisRun>, StabilizationError> {
-    let bases = [
-        base_rate(config, profile, GimbalAxis::Pan)?,
-        base_rate(config, profile, GimbalAxis::Tilt)?,
-    ];
-    run_with_base_rates(config, &bases)
+    match &config.kinematics {
+        None => {
+            let bases = [
+                base_rate(config, profile, GimbalAxis::Pan)?,
+                base_rate(config, profile, GimbalAxis::Tilt)?,
+            ];
+            run_with_base_rates(config, &bases)
+        }
+        Some(_) => {
+            let [roll, pitch, yaw] = BodyAxis::ALL.map(|b| body_rate(config, profile, b));
+            run_with_body_rates(config, [&roll?, &pitch?, &yaw?])
+        }
+    }
 }
 
-/// Simulate both axes driven by given base rates (pan, tilt), sampled at the plant rate — e.g.
-/// a flight log through [`resample_linear`].
+/// Simulate both axes driven by the drone's body rates (roll, pitch, yaw), sampled at the plant
+/// rate — e.g. a flight log through [`resample_linear`]: in 3-D with `kinematics`, else each
+/// axis on its `base_axis`.
+pub fn run_with_body_rates(
+    config: &GimbalConfig,
+    body: [&[f64]; 3],
+) -> Result<Vec<AxisRun>, StabilizationError> {
+    let Some(k) = &config.kinematics else {
+        let pick = |axis: GimbalAxis| body[config.axis(axis).base_axis.index()].to_vec();
+        return run_with_base_rates(config, &[pick(GimbalAxis::Pan), pick(GimbalAxis::Tilt)]);
+    };
+    let loops = GimbalAxis::ALL.map(|a| config.axis_loop(a));
+    let run = simulate_gimbal(
+        [&loops[0], &loops[1]],
+        k.joints(),
+        BaseRates {
+            roll: body[0],
+            pitch: body[1],
+            yaw: body[2],
+        },
+        &config.timing(),
+        config.simulation.seed,
+        GimbalAxis::ALL.map(crate::streams::gyro_noise),
+    )?;
+    GimbalAxis::ALL
+        .iter()
+        .map(|&axis| {
+            // The axis' trace in the LOS's terms: `los_rad` the 3-D LOS error in the axis'
+            // sense, `base_angle_rad` what keeps `joint − joint₀ = los − base_angle` true.
+            let mut trace = run.axis(axis).clone();
+            let joint0 = match axis {
+                GimbalAxis::Pan => k.pan_rad,
+                GimbalAxis::Tilt => k.tilt_rad,
+            };
+            trace.los_rad = run.los_error_rad(axis).to_vec();
+            trace.base_angle_rad = trace
+                .los_rad
+                .iter()
+                .zip(&run.joints)
+                .map(|(los, j)| {
+                    let joint = match axis {
+                        GimbalAxis::Pan => j.pan_rad,
+                        GimbalAxis::Tilt => j.tilt_rad,
+                    };
+                    los - (joint - joint0)
+                })
+                .collect();
+            axis_run(config, axis, trace)
+        })
+        .collect()
+}
+
+/// Simulate both axes driven by given base rates (pan, tilt), sampled at the plant rate, each
+/// on its own (the per-axis model).
 pub fn run_with_base_rates(
     config: &GimbalConfig,
     bases: &[Vec<f64>; 2],
@@ -73,21 +144,30 @@ pub fn run_with_base_rates(
                 config.simulation.seed,
                 crate::streams::gyro_noise(axis),
             )?;
-            let summary = trace.summary(
-                config.simulation.settle_s,
-                config.simulation.jitter_highpass_hz,
-            )?;
-            let margins = config
-                .loop_model(axis)
-                .margins(&config.axis(axis).controller);
-            Ok(AxisRun {
-                axis,
-                trace,
-                summary,
-                margins,
-            })
+            axis_run(config, axis, trace)
         })
         .collect()
+}
+
+fn axis_run(
+    config: &GimbalConfig,
+    axis: GimbalAxis,
+    trace: AxisTrace,
+) -> Result<AxisRun, StabilizationError> {
+    let summary = trace.summary(
+        config.simulation.settle_s,
+        config.simulation.jitter_highpass_hz,
+    )?;
+    // The secant-corrected pan loop has the per-axis loop's gain at any tilt angle.
+    let margins = config
+        .loop_model(axis)
+        .margins(&config.axis(axis).controller);
+    Ok(AxisRun {
+        axis,
+        trace,
+        summary,
+        margins,
+    })
 }
 
 /// `samples` taken at `from_hz`, linearly interpolated onto `to_hz` for `duration_s` (plus the

@@ -34,3 +34,17 @@ pub fn load_from_args(node_name: &str) -> Result<LoadedConfig, String> {
         _ => load(""),
     }
 }
+
+/// The loop nodes (`gimbal_plant`, `stabilization_controller`) run each axis on its own base
+/// axis; a config with the 3-D `kinematics` section (`eots simulate` runs it) is refused rather
+/// than run as something it does not say.
+pub fn per_axis_model(loaded: &LoadedConfig) -> Result<(), String> {
+    match &loaded.config.kinematics {
+        None => Ok(()),
+        Some(_) => Err(format!(
+            "{}: has `kinematics` (both axes in 3-D): the node suite runs the per-axis model so \
+             far; `eots simulate` runs this config",
+            loaded.name
+        )),
+    }
+}

@@ -171,6 +171,22 @@ fn bad_configs_are_refused_naming_the_field() {
             good.replacen("coulomb_nm: 0.00144", "coulomb_nm: 0.01", 1),
             "pan.plant.friction.coulomb_nm",
         ),
+        (
+            "zenith.yaml",
+            good.replace(
+                "pan:\n  base_axis: yaw",
+                "kinematics:\n  pan_rad: 0.0\n  tilt_rad: 1.5\npan:\n  base_axis: yaw",
+            ),
+            "kinematics.tilt_rad",
+        ),
+        (
+            "geometry.yaml",
+            good.replace(
+                "pan:\n  base_axis: yaw",
+                "kinematics:\n  pan_rad: 0.0\n  tilt_rad: 0.0\npan:\n  base_axis: roll",
+            ),
+            "pan.base_axis",
+        ),
     ];
     for (file, text, needle) in cases {
         let p = dir.join(file);
@@ -387,5 +403,79 @@ fn a_real_flight_log_drives_the_gimbal() {
             "144".into(),
         ],
         &["imu0.csv", "settle_s"],
+    );
+}
+
+fn path(p: &std::path::Path) -> String {
+    p.display().to_string()
+}
+
+/// `kinematics` in the config: both axes in 3-D on the drone's roll, pitch and yaw. Pointed 45°
+/// aside and 30° down, the roll swings the LOS sideways: the pan jitter and torque grow several
+/// times over the per-axis model's, the tilt's stays near it; at zero angles without roll the
+/// 3-D run is the per-axis one (core's gimbal_sim tests). The nodes refuse such a config in
+/// one line rather than run it per axis.
+#[test]
+fn a_gimbal_pointed_aside_and_down_feels_the_roll() {
+    let root = workspace_root();
+    let flat = json(&[
+        "simulate",
+        "--config",
+        &path(&root.join("launch_configs/paper.yaml")),
+        "--json",
+    ]);
+    let pointed = json(&[
+        "simulate",
+        "--config",
+        &path(&root.join("launch_configs/paper_pointed.yaml")),
+        "--json",
+    ]);
+    assert_eq!(flat["kinematics"], serde_json::Value::Null);
+    assert_eq!(pointed["kinematics"]["model"], "3d");
+    assert_eq!(pointed["kinematics"]["tilt_rad"], 30f64.to_radians());
+    let get = |v: &serde_json::Value, a: &str, k: &str| v["axes"][a][k].as_f64().unwrap();
+    for k in ["los_rms_urad", "torque_rms_nm"] {
+        println!(
+            "{k}: pan {:.4} → {:.4}, tilt {:.4} → {:.4}",
+            get(&flat, "pan", k),
+            get(&pointed, "pan", k),
+            get(&flat, "tilt", k),
+            get(&pointed, "tilt", k)
+        );
+    }
+    assert!(get(&pointed, "pan", "los_rms_urad") > 2.0 * get(&flat, "pan", "los_rms_urad"));
+    assert!(get(&pointed, "pan", "torque_rms_nm") > 5.0 * get(&flat, "pan", "torque_rms_nm"));
+    let tilt = get(&pointed, "tilt", "los_rms_urad") / get(&flat, "tilt", "los_rms_urad");
+    assert!((0.8..1.25).contains(&tilt), "tilt ratio {tilt}");
+    // The tilt bearing now feels cos 45° pitch − sin 45° roll: another disturbance RMS.
+    assert_ne!(
+        get(&pointed, "tilt", "disturbance_rms_rad_s"),
+        get(&flat, "tilt", "disturbance_rms_rad_s")
+    );
+
+    // The node suite runs the per-axis model: a launch of this config is refused up front.
+    let dir = scratch_dir("launch_pointed");
+    let launch = dir.join("pointed_launch.yaml");
+    let text = std::fs::read_to_string(root.join("launch_configs/paper_launch.yaml"))
+        .unwrap()
+        .replace(
+            "gimbal_config: paper.yaml",
+            &format!(
+                "gimbal_config: {}",
+                path(&root.join("launch_configs/paper_pointed.yaml"))
+            ),
+        );
+    std::fs::write(&launch, text).unwrap();
+    let nodes = dir.join("nodes");
+    common::write_fake_nodes(&nodes);
+    assert_refused(
+        &[
+            "launch",
+            "--check",
+            &path(&launch),
+            "--node-dir",
+            &path(&nodes),
+        ],
+        &["paper_pointed", "kinematics", "eots simulate"],
     );
 }

@@ -148,6 +148,7 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     let loaded = config::load_from_args(NAME).map_err(NodeError)?;
+    config::per_axis_model(&loaded).map_err(NodeError)?;
     let cfg: GimbalConfig = loaded.config.clone();
     let mut node = RosNode::start(NAME, &specs(), Arc::new(|_, _| Ok(())))?;
     let lockstep = node.param_bool("lockstep");

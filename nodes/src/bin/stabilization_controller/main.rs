@@ -42,6 +42,7 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     let loaded = config::load_from_args(NAME).map_err(NodeError)?;
+    config::per_axis_model(&loaded).map_err(NodeError)?;
     // The command line's gains are taken together (a new shape and its gain may only be stable
     // as a pair), then every loop they touched must be stable.
     let mut start = loaded.config.clone();
