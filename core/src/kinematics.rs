@@ -152,6 +152,48 @@ pub fn integrate_body_rate(
     attitude * UnitQuaternion::from_scaled_axis(rate_body * dt_s)
 }
 
+/// The attitude of a body from its body rate sampled at a fixed step: it starts at `initial`,
+/// and each new sample turns it by the trapezoid of the last two rates (second order).
+#[derive(Debug, Clone)]
+pub struct AttitudeIntegrator {
+    attitude: UnitQuaternion<f64>,
+    last_rate: Option<Vector3<f64>>,
+    dt_s: f64,
+}
+
+impl AttitudeIntegrator {
+    /// From a level attitude facing the world's x.
+    pub fn level(dt_s: f64) -> Self {
+        Self::new(UnitQuaternion::identity(), dt_s)
+    }
+
+    pub fn new(initial: UnitQuaternion<f64>, dt_s: f64) -> Self {
+        AttitudeIntegrator {
+            attitude: initial,
+            last_rate: None,
+            dt_s,
+        }
+    }
+
+    /// The attitude at the sample whose body rate is `rate_body` (the first sample: `initial`).
+    pub fn push(&mut self, rate_body: Vector3<f64>) -> UnitQuaternion<f64> {
+        if let Some(last) = self.last_rate {
+            self.attitude =
+                integrate_body_rate(&self.attitude, &(0.5 * (last + rate_body)), self.dt_s);
+            self.attitude.renormalize_fast();
+        }
+        self.last_rate = Some(rate_body);
+        self.attitude
+    }
+
+    /// [`push`](Self::push) in the arrays of a ROS message: the rate as `[x, y, z]`, the
+    /// attitude as `[x, y, z, w]` (`geometry_msgs/Quaternion`'s order).
+    pub fn push_xyzw(&mut self, rate_body: [f64; 3]) -> [f64; 4] {
+        let q = self.push(Vector3::from(rate_body));
+        [q.i, q.j, q.k, q.w]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -262,6 +304,39 @@ mod tests {
             "{e:?}"
         );
     }
+
+    /// Coning (a tilt φ whose axis turns about z at ω: `R_z(ωt) · R_x(φ) · R_z(−ωt)`), the
+    /// classic test of an attitude integrator: its exact body rates, sampled at 1 kHz and
+    /// integrated, give the exact attitude back to within 1e-5 rad over 2 s (four turns).
+    #[test]
+    fn the_attitude_integrator_follows_a_known_motion() {
+        let (w, phi, dt) = (TAU_TEST * 2.0, 0.05, 1e-3);
+        let exact = |t: f64| {
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), w * t)
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), phi)
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -w * t)
+        };
+        // Body rate from the exact attitude: q⁻¹ q' (central difference, far finer than dt).
+        let rate = |t: f64| {
+            let h = 1e-6;
+            let d = exact(t).inverse() * exact(t + h);
+            d.scaled_axis() / h
+        };
+        let mut integ = AttitudeIntegrator::new(exact(0.0), dt);
+        let mut worst: f64 = 0.0;
+        for k in 0..2000 {
+            let t = k as f64 * dt;
+            let q = integ.push(rate(t + 0.5e-6));
+            worst = worst.max(q.angle_to(&exact(t)));
+        }
+        println!("coning: worst attitude error {worst:.2e} rad");
+        assert!(
+            worst < 1e-5,
+            "attitude off by {worst} rad over 2 s of coning"
+        );
+    }
+
+    const TAU_TEST: f64 = std::f64::consts::TAU;
 
     #[test]
     fn a_constant_body_rate_integrates_exactly() {

@@ -48,6 +48,21 @@ impl Imu {
             linear_acceleration_covariance: unknown,
         }
     }
+
+    /// An Imu carrying an attitude (`x, y, z, w`, body to world) and the angular rate; the
+    /// attitude's covariance all zero ("known, covariance unknown"), linear acceleration marked
+    /// unknown.
+    pub fn attitude_and_rate(header: Header, xyzw: [f64; 4], xyz_rad_s: [f64; 3]) -> Imu {
+        let mut imu = Imu::angular_rate_only(header, xyz_rad_s);
+        imu.orientation = Quaternion {
+            x: xyzw[0],
+            y: xyzw[1],
+            z: xyzw[2],
+            w: xyzw[3],
+        };
+        imu.orientation_covariance = [0.0; 9];
+        imu
+    }
 }
 
 /// `sensor_msgs/msg/JointState`: position, velocity and effort of named joints (the gimbal's

@@ -13,6 +13,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use eots_core::kinematics::AttitudeIntegrator;
 use eots_core::series::RateSeries;
 use eots_core::synth::{SineStream, SynthMethod, synthesize};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
@@ -230,6 +231,9 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         }
     ));
     let stamp = |n: usize| (n as f64 * 1e9 / rate_hz).round() as i64;
+    // The drone's attitude, integrated from the synthesized rates: level and facing the world's
+    // x at t = 0 (what a pointing loop reads from an INS).
+    let mut attitude = AttitudeIntegrator::level(1.0 / rate_hz);
     let lookahead_ns = (node.param_f64("lookahead_s") * 1e9) as i64;
     let start_wall = wall_ns();
     let start = Instant::now();
@@ -247,7 +251,9 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
             } else {
                 start_wall + stamp(n)
             };
-            let msg = Imu::angular_rate_only(header(t, &frame), generator.sample(n));
+            let rate = generator.sample(n);
+            let q = attitude.push_xyzw(rate);
+            let msg = Imu::attitude_and_rate(header(t, &frame), q, rate);
             if let Err(e) = out.publish(msg) {
                 node.warn(&format!("publish failed: {e:?}"));
             }

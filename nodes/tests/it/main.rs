@@ -14,3 +14,4 @@ mod recorder_crash;
 mod relay_px4;
 mod replay;
 mod replay_roundtrip;
+mod synth_attitude;
