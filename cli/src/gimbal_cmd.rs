@@ -294,6 +294,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                 json!({
                     "los_rms_urad": s.los_rms_urad, "los_peak_urad": s.los_peak_urad,
                     "los_rms_wideband_urad": s.los_rms_wideband_urad, "los_mean_urad": s.los_mean_urad,
+                    "los_jitter_urad": s.los_jitter_urad, "los_drift_urad": s.los_drift_urad,
                     "jitter_highpass_hz": cfg.simulation.jitter_highpass_hz,
                     "torque_rms_nm": s.torque_rms_nm, "torque_peak_nm": s.torque_peak_nm,
                     "disturbance_rms_rad_s": s.disturbance_rms_rad_s,
@@ -313,6 +314,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                 "config": loaded.name, "controller": shape.key(), "disturbance": disturbance,
                 "duration_s": cfg.simulation.duration_s, "settle_s": cfg.simulation.settle_s,
                 "seed": cfg.simulation.seed, "axes": axes_json,
+                "pointing_loop": cfg.pointing_loop.is_some(),
+                // Disturbance-rejection remedies switched on (none exist yet).
+                "remedies": Vec::<String>::new(),
                 "kinematics": cfg.kinematics.map(|k| json!({
                     "model": "3d", "pan_rad": k.pan_rad, "tilt_rad": k.tilt_rad,
                 })),
@@ -345,6 +349,26 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
             ]
         })
         .collect();
+    if let Some(p) = &cfg.pointing_loop {
+        println!(
+            "pointing loop at {} Hz on the encoders and the INS{}: los_rms_urad is the whole pointing error; {}",
+            p.bandwidth_hz,
+            if p.tracker.is_some() {
+                " with a video tracker"
+            } else {
+                ""
+            },
+            runs.iter()
+                .map(|r| format!(
+                    "{} jitter {:.1} µrad, drift {:.1} µrad",
+                    r.axis.name(),
+                    r.summary.los_jitter_urad,
+                    r.summary.los_drift_urad
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     print!(
         "{}",
         crate::table::render(

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::controller::{ControllerShape, LinearAxis, RateController};
 use crate::plant::AxisPlant;
+use crate::pointing::PointingLoopConfig;
 use crate::rate_loop::LoopModel;
 use crate::series::BodyAxis;
 use crate::simulate::{AxisLoop, GyroModel, SimTiming};
@@ -81,6 +82,10 @@ pub struct GimbalConfig {
     /// angles (absent: each axis alone on its `base_axis`, the paper's model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kinematics: Option<KinematicsConfig>,
+    /// An angle loop around the rate loops that holds the LOS where it pointed at t = 0, from
+    /// the encoders on the INS attitude (absent: the rate loops alone, the paper's model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pointing_loop: Option<PointingLoopConfig>,
 }
 
 /// The 3-D model of [`crate::gimbal_sim`]: where the gimbal points relative to the drone at
@@ -326,6 +331,48 @@ impl GimbalConfig {
                             self.axis(axis).base_axis.name()
                         ),
                     ));
+                }
+            }
+        }
+        if let Some(p) = &self.pointing_loop {
+            positive("pointing_loop.bandwidth_hz", p.bandwidth_hz)?;
+            // The angle loop must stay well inside the rate loop: loop_rate_hz / 50 (20 Hz at
+            // 1 kHz) is a third of the crossover a one-sample delay allows under the margins.
+            if p.bandwidth_hz > self.loop_rate_hz / 50.0 {
+                return Err(invalid(
+                    "pointing_loop.bandwidth_hz",
+                    format!(
+                        "{} Hz: at most loop_rate_hz / 50 ({} Hz), well inside the rate loop",
+                        p.bandwidth_hz,
+                        self.loop_rate_hz / 50.0
+                    ),
+                ));
+            }
+            positive("pointing_loop.ins.rate_hz", p.ins.rate_hz)?;
+            non_negative(
+                "pointing_loop.ins.attitude_noise_rad",
+                p.ins.attitude_noise_rad,
+            )?;
+            non_negative("pointing_loop.ins.drift_rad_s", p.ins.drift_rad_s)?;
+            if p.ins.rate_hz > self.loop_rate_hz {
+                return Err(invalid(
+                    "pointing_loop.ins.rate_hz",
+                    format!("above loop_rate_hz ({})", self.loop_rate_hz),
+                ));
+            }
+            if let Some(t) = &p.tracker {
+                positive("pointing_loop.tracker.rate_hz", t.rate_hz)?;
+                non_negative("pointing_loop.tracker.latency_s", t.latency_s)?;
+                non_negative("pointing_loop.tracker.noise_rad", t.noise_rad)?;
+                positive("pointing_loop.tracker.correction_hz", t.correction_hz)?;
+                if t.rate_hz > self.loop_rate_hz {
+                    return Err(invalid(
+                        "pointing_loop.tracker.rate_hz",
+                        format!("above loop_rate_hz ({})", self.loop_rate_hz),
+                    ));
+                }
+                if t.latency_s > 1.0 {
+                    return Err(invalid("pointing_loop.tracker.latency_s", "more than 1 s"));
                 }
             }
         }

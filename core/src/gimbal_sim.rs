@@ -23,8 +23,11 @@ use crate::kinematics::{
     AzEl, JointAngles, LosError, base_coupling, integrate_body_rate, line_of_sight,
     payload_attitude,
 };
+use crate::pointing::{AxisPointing, InsError, PointingLoopConfig};
 use crate::rate_loop::DiscreteRateController;
+use crate::series::BodyAxis;
 use crate::simulate::{AxisLoop, AxisSim, AxisTrace, SimError, SimTiming};
+use crate::streams;
 
 /// The base's body rates at the plant rate, rad/s, from t = 0 (REP-103 body axes).
 #[derive(Debug, Clone, Copy)]
@@ -83,6 +86,7 @@ pub fn simulate_gimbal(
     timing: &SimTiming,
     seed: u64,
     gyro_streams: [u64; 2],
+    pointing_loop: Option<&PointingLoopConfig>,
 ) -> Result<GimbalTrace, SimError> {
     let n = base.len();
     if n == 0 {
@@ -110,6 +114,18 @@ pub fn simulate_gimbal(
         &UnitQuaternion::identity(),
         pointing,
     )));
+    // The pointing loop: the INS's attitude error about each body axis, each gimbal axis' loop.
+    let mut outer = pointing_loop.map(|p| {
+        (
+            BodyAxis::ALL
+                .map(|b| InsError::new(&p.ins, timing.loop_rate_hz, seed, streams::ins_error(b))),
+            GimbalAxis::ALL.map(|a| {
+                AxisPointing::new(p, timing.loop_rate_hz, seed, streams::tracker_noise(a))
+            }),
+        )
+    });
+    trace.pan.pointing_loop = outer.is_some();
+    trace.tilt.pointing_loop = outer.is_some();
     let mut attitude = UnitQuaternion::identity();
     let mut tilt_base = vec![0.0; sub + 1];
     let dt_plant = 1.0 / timing.plant_rate_hz;
@@ -137,23 +153,39 @@ pub fn simulate_gimbal(
             .push(error.cross_elevation_rad);
         trace.los_depression_rad.push(-error.elevation_rad);
         trace.joints.push(joints);
+        // The rate each loop follows: zero, or the pointing loop's command from the boresight
+        // on the INS attitude (cross-elevation over cos θ, in the pan loop's secant units).
+        let setpoints = match outer.as_mut() {
+            None => [0.0; 2],
+            Some((ins, axes)) => {
+                let k = k as u64;
+                let ins_error = Vector3::new(ins[0].at(k), ins[1].at(k), ins[2].at(k));
+                let on_ins = attitude * UnitQuaternion::from_scaled_axis(ins_error);
+                let estimate = LosError::of(
+                    &line_of_sight(&payload_attitude(&on_ins, joints)),
+                    commanded,
+                );
+                let cross_elevation = axes[0].rate_command(
+                    k,
+                    estimate.cross_elevation_rad,
+                    error.cross_elevation_rad,
+                );
+                let depression =
+                    axes[1].rate_command(k, -estimate.elevation_rad, -error.elevation_rad);
+                [cross_elevation / cos_t, depression]
+            }
+        };
 
         let (sin_p, cos_p) = joints.pan_rad.sin_cos();
         for (j, b) in tilt_base.iter_mut().enumerate() {
             *b = -sin_p * base.roll[i0 + j] + cos_p * base.pitch[i0 + j];
         }
         let axis_bases: [&[f64]; 2] = [&base.yaw[i0..=i0 + sub], &tilt_base];
-        for (((sim, controller), (t, b)), m) in [&mut pan, &mut tilt]
-            .into_iter()
-            .zip(&mut controllers)
-            .zip(
-                [&mut trace.pan, &mut trace.tilt]
-                    .into_iter()
-                    .zip(axis_bases),
-            )
-            .zip(measured)
-        {
-            let command = controller.update(-m);
+        let sims = [&mut pan, &mut tilt];
+        let traces = [&mut trace.pan, &mut trace.tilt];
+        for (i, (sim, t)) in sims.into_iter().zip(traces).enumerate() {
+            let (b, m) = (axis_bases[i], measured[i]);
+            let command = controllers[i].update(setpoints[i] - m);
             let state = sim.state();
             t.los_rad.push(state.angle_rad);
             t.rate_rad_s.push(state.rate_rad_s);
@@ -236,6 +268,7 @@ mod tests {
                 &TIMING,
                 5,
                 [0, 1],
+                None,
             )
             .unwrap();
             for (axis, l, b, stream) in [
@@ -310,6 +343,7 @@ mod tests {
                 &TIMING,
                 5,
                 [0, 1],
+                None,
             )
             .unwrap()
         };
@@ -343,6 +377,7 @@ mod tests {
             &TIMING,
             5,
             [0, 1],
+            None,
         )
         .unwrap();
         let amplitude = |x: &[f64]| {

@@ -28,7 +28,8 @@
 //! [`axis_profile`] (one axis' bands), [`combine`] (several flights), [`profile`] (the YAML
 //! profile), [`synth`] (Eq. 3 and random-phase), [`streams`] (which random stream draws what),
 //! [`stats`], [`paper`] (the paper's own tables); then the loop: [`lti`], [`controller`],
-//! [`plant`], [`rate_loop`], [`simulate`], [`kinematics`] and [`gimbal_sim`] (the two-axis gimbal in 3-D),
+//! [`plant`], [`rate_loop`], [`simulate`], [`kinematics`] and [`gimbal_sim`] (the two-axis gimbal in 3-D), [`pointing`] (the
+//! angle loop around the rate loop),
 //! [`los_statistics`], [`stability`], [`stabilization`], [`gimbal_config`], [`identify`],
 //! [`tune`].
 //!
@@ -65,6 +66,7 @@ pub mod los_statistics;
 pub mod lti;
 pub mod paper;
 pub mod plant;
+pub mod pointing;
 pub mod profile;
 pub mod psd;
 pub mod rate_loop;

@@ -27,6 +27,12 @@ pub struct LosStatistics {
     /// RMS about the mean, all frequencies, rad.
     pub rms_wideband_rad: f64,
     pub mean_rad: f64,
+    /// RMS about zero, all frequencies, rad: the whole pointing error, when zero is where the
+    /// LOS should point (a pointing loop holds it there).
+    pub rms_total_rad: f64,
+    /// RMS about zero of what the jitter leaves out (below the high-pass corner, or the mean
+    /// without one), rad: the drift.
+    pub drift_rad: f64,
 }
 
 impl LosStatistics {
@@ -56,12 +62,15 @@ impl LosStatistics {
         } else {
             wideband.clone()
         };
+        let drift: Vec<f64> = los.iter().zip(&jitter).map(|(x, j)| x - j).collect();
         Ok(Self {
             first_sample: first,
             rms_rad: rms(&jitter),
             peak_rad: peak_abs(&jitter),
             rms_wideband_rad: rms(&wideband),
             mean_rad: mean,
+            rms_total_rad: rms(los),
+            drift_rad: rms(&drift),
         })
     }
 }

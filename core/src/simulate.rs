@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::controller::RateController;
 use crate::los_statistics::{LosStatistics, SettleTooLong};
 use crate::plant::{AxisPlant, AxisState, FixedStep};
+use crate::pointing::{AxisPointing, InsError, PointingLoopConfig};
 use crate::rate_loop::DiscreteRateController;
 use crate::stats::{peak_abs, rms};
 use crate::synth::unit_interval;
@@ -89,6 +90,9 @@ pub struct AxisTrace {
     pub base_angle_rad: Vec<f64>,
     /// Whether the bearing was stuck at the end of the period.
     pub stuck: Vec<bool>,
+    /// Whether a pointing loop held the LOS at zero ([`crate::pointing`]): then the summary's
+    /// `los_rms_urad` is the whole error.
+    pub pointing_loop: bool,
 }
 
 /// Statistics after the settling time.
@@ -98,8 +102,15 @@ pub struct AxisSummary {
     /// jitter high-pass corner when one is set (see [`AxisTrace::summary`]). A rate loop has no
     /// angle reference: it holds the integral of the *measured* rate, so whatever the gimbal
     /// turned before the loop took hold (and any gyro bias) stays as a constant pointing
-    /// offset, reported apart as `los_mean_urad`.
+    /// offset, reported apart as `los_mean_urad`. With a pointing loop (which holds the LOS at
+    /// its command, zero) it is instead the whole pointing error: RMS about zero, no high-pass.
     pub los_rms_urad: f64,
+    /// The jitter: RMS about the mean above the high-pass corner, µrad (`los_rms_urad` without
+    /// a pointing loop).
+    pub los_jitter_urad: f64,
+    /// What the jitter leaves out, RMS about zero, µrad: the drift below the corner and the
+    /// offset.
+    pub los_drift_urad: f64,
     /// Largest |jitter|, µrad.
     pub los_peak_urad: f64,
     /// RMS of the LOS angle about its mean, all frequencies, µrad.
@@ -278,6 +289,29 @@ pub fn simulate_axis(
     seed: u64,
     stream: u64,
 ) -> Result<AxisTrace, SimError> {
+    simulate_axis_pointed(axis, base_rate_rad_s, timing, seed, stream, None)
+}
+
+/// The pointing loop of a per-axis run: its config, and the random streams of the INS error
+/// about the axis' base axis and of the tracker noise.
+#[derive(Debug, Clone, Copy)]
+pub struct AxisPointingSetup<'a> {
+    pub config: &'a PointingLoopConfig,
+    pub ins_stream: u64,
+    pub tracker_stream: u64,
+}
+
+/// [`simulate_axis`], with a pointing loop around the rate loop when `pointing` is given: the
+/// LOS estimate is the true LOS angle plus the INS's error about the base axis (the encoder
+/// adds none), the rate loop follows the pointing loop's command.
+pub fn simulate_axis_pointed(
+    axis: &AxisLoop,
+    base_rate_rad_s: &[f64],
+    timing: &SimTiming,
+    seed: u64,
+    stream: u64,
+    pointing: Option<AxisPointingSetup<'_>>,
+) -> Result<AxisTrace, SimError> {
     let first_base = base_rate_rad_s.first().copied().unwrap_or(0.0);
     let mut sim = AxisSim::new(axis, timing, first_base, seed, stream)?;
     let sub = sim.sub_steps();
@@ -287,11 +321,25 @@ pub fn simulate_axis(
     let periods = (base_rate_rad_s.len() - 1) / sub;
     let mut controller =
         DiscreteRateController::new(axis.controller, timing.loop_rate_hz, axis.torque_limit_nm);
+    let mut outer = pointing.map(|p| {
+        (
+            InsError::new(&p.config.ins, timing.loop_rate_hz, seed, p.ins_stream),
+            AxisPointing::new(p.config, timing.loop_rate_hz, seed, p.tracker_stream),
+        )
+    });
     let mut trace = AxisTrace::with_capacity(timing.loop_rate_hz, periods);
+    trace.pointing_loop = outer.is_some();
     for k in 0..periods {
         let measured = sim.sample_gyro();
-        let command = controller.update(-measured);
         let state = sim.state();
+        let setpoint = match outer.as_mut() {
+            Some((ins, loop_)) => {
+                let k = k as u64;
+                loop_.rate_command(k, state.angle_rad + ins.at(k), state.angle_rad)
+            }
+            None => 0.0,
+        };
+        let command = controller.update(setpoint - measured);
         trace.los_rad.push(state.angle_rad);
         trace.rate_rad_s.push(state.rate_rad_s);
         trace.gyro_rad_s.push(measured);
@@ -320,6 +368,7 @@ impl AxisTrace {
             base_rate_rad_s: series(),
             base_angle_rad: series(),
             stuck: Vec::with_capacity(periods),
+            pointing_loop: false,
         }
     }
 
@@ -338,7 +387,13 @@ impl AxisTrace {
         let first = los.first_sample;
         let stuck = self.stuck[first..].iter().filter(|s| **s).count();
         Ok(AxisSummary {
-            los_rms_urad: los.rms_rad * 1e6,
+            los_rms_urad: if self.pointing_loop {
+                los.rms_total_rad
+            } else {
+                los.rms_rad
+            } * 1e6,
+            los_jitter_urad: los.rms_rad * 1e6,
+            los_drift_urad: los.drift_rad * 1e6,
             los_peak_urad: los.peak_rad * 1e6,
             los_rms_wideband_urad: los.rms_wideband_rad * 1e6,
             los_mean_urad: los.mean_rad * 1e6,

@@ -6,7 +6,7 @@ use crate::gimbal_sim::{BaseRates, simulate_gimbal};
 use crate::lti::Margins;
 use crate::profile::DisturbanceProfile;
 use crate::series::BodyAxis;
-use crate::simulate::{AxisSummary, AxisTrace, SimError, simulate_axis};
+use crate::simulate::{AxisPointingSetup, AxisSummary, AxisTrace, SimError, simulate_axis_pointed};
 use crate::synth::{SynthError, synthesize};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -98,6 +98,7 @@ pub fn run_with_body_rates(
         &config.timing(),
         config.simulation.seed,
         GimbalAxis::ALL.map(crate::streams::gyro_noise),
+        config.pointing_loop.as_ref(),
     )?;
     GimbalAxis::ALL
         .iter()
@@ -137,12 +138,18 @@ pub fn run_with_base_rates(
         .iter()
         .zip(bases)
         .map(|(&axis, base)| {
-            let trace = simulate_axis(
+            let pointing = config.pointing_loop.as_ref().map(|p| AxisPointingSetup {
+                config: p,
+                ins_stream: crate::streams::ins_error(config.axis(axis).base_axis),
+                tracker_stream: crate::streams::tracker_noise(axis),
+            });
+            let trace = simulate_axis_pointed(
                 &config.axis_loop(axis),
                 base,
                 &config.timing(),
                 config.simulation.seed,
                 crate::streams::gyro_noise(axis),
+                pointing,
             )?;
             axis_run(config, axis, trace)
         })

@@ -18,6 +18,17 @@ pub fn gyro_noise(axis: GimbalAxis) -> u64 {
     16 + axis as u64
 }
 
+/// The INS attitude error about body axis `axis` (the pointing loop's estimate): 24 roll,
+/// 25 pitch, 26 yaw.
+pub fn ins_error(axis: BodyAxis) -> u64 {
+    24 + axis.index() as u64
+}
+
+/// The video tracker's measurement noise on gimbal axis `axis`: 32 pan, 33 tilt.
+pub fn tracker_noise(axis: GimbalAxis) -> u64 {
+    32 + axis as u64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -26,11 +37,13 @@ mod tests {
     fn every_stream_is_distinct() {
         let mut ids: Vec<u64> = BodyAxis::ALL.iter().map(|&a| disturbance(a)).collect();
         ids.extend(GimbalAxis::ALL.iter().map(|&a| gyro_noise(a)));
+        ids.extend(BodyAxis::ALL.iter().map(|&a| ins_error(a)));
+        ids.extend(GimbalAxis::ALL.iter().map(|&a| tracker_noise(a)));
         let n = ids.len();
         ids.sort();
         ids.dedup();
         assert_eq!(ids.len(), n);
         // The ids are part of every recorded seed's meaning: they must never change.
-        assert_eq!(ids, [0, 1, 2, 16, 17]);
+        assert_eq!(ids, [0, 1, 2, 16, 17, 24, 25, 26, 32, 33]);
     }
 }

@@ -35,16 +35,18 @@ pub fn load_from_args(node_name: &str) -> Result<LoadedConfig, String> {
     }
 }
 
-/// The loop nodes (`gimbal_plant`, `stabilization_controller`) run each axis on its own base
-/// axis; a config with the 3-D `kinematics` section (`eots simulate` runs it) is refused rather
-/// than run as something it does not say.
+/// The loop nodes (`gimbal_plant`, `stabilization_controller`) run each axis' rate loop on its
+/// own base axis; a config with the 3-D `kinematics` or a `pointing_loop` (`eots simulate` runs
+/// both) is refused rather than run as something it does not say.
 pub fn per_axis_model(loaded: &LoadedConfig) -> Result<(), String> {
-    match &loaded.config.kinematics {
-        None => Ok(()),
-        Some(_) => Err(format!(
-            "{}: has `kinematics` (both axes in 3-D): the node suite runs the per-axis model so \
-             far; `eots simulate` runs this config",
-            loaded.name
-        )),
-    }
+    let unsupported = match (&loaded.config.kinematics, &loaded.config.pointing_loop) {
+        (None, None) => return Ok(()),
+        (Some(_), _) => "`kinematics` (both axes in 3-D)",
+        (None, Some(_)) => "a `pointing_loop`",
+    };
+    Err(format!(
+        "{}: has {unsupported}: the node suite runs the per-axis rate loops so far; `eots \
+         simulate` runs this config",
+        loaded.name
+    ))
 }

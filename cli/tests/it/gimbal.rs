@@ -180,6 +180,15 @@ fn bad_configs_are_refused_naming_the_field() {
             "kinematics.tilt_rad",
         ),
         (
+            "outer.yaml",
+            good.replace(
+                "pan:\n  base_axis: yaw",
+                "pointing_loop:\n  bandwidth_hz: 50.0\n  ins:\n    rate_hz: 200.0\n    \
+                 attitude_noise_rad: 0.0\n    drift_rad_s: 0.0\npan:\n  base_axis: yaw",
+            ),
+            "pointing_loop.bandwidth_hz",
+        ),
+        (
             "geometry.yaml",
             good.replace(
                 "pan:\n  base_axis: yaw",
@@ -478,4 +487,58 @@ fn a_gimbal_pointed_aside_and_down_feels_the_roll() {
         ],
         &["paper_pointed", "kinematics", "eots simulate"],
     );
+}
+
+/// A `pointing_loop` section closes an angle loop around the rate loops (encoders on the INS):
+/// `simulate --json` says so, its `los_rms_urad` is then the whole pointing error (no
+/// high-pass), with `los_jitter_urad` and `los_drift_urad` beside it, and the gyro's wander the
+/// rate loop alone shows is gone.
+#[test]
+fn the_pointing_loop_reports_the_whole_pointing_error() {
+    let root = workspace_root();
+    let paper = root.join("launch_configs/paper.yaml");
+    let dir = scratch_dir("pointing_loop_cli");
+    let text = std::fs::read_to_string(&paper).unwrap().replace(
+        "pan:\n  base_axis: yaw",
+        "pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
+         attitude_noise_rad: 20.0e-6\n    drift_rad_s: 0.0\npan:\n  base_axis: yaw",
+    );
+    let held_cfg = dir.join("paper_held.yaml");
+    std::fs::write(
+        &held_cfg,
+        text.replace(
+            "profile: profiles/paper.yaml",
+            &format!(
+                "profile: {}",
+                path(&root.join("launch_configs/profiles/paper.yaml"))
+            ),
+        ),
+    )
+    .unwrap();
+    let free = json(&["simulate", "--config", &path(&paper), "--json"]);
+    let held = json(&["simulate", "--config", &path(&held_cfg), "--json"]);
+    assert_eq!(free["pointing_loop"], false);
+    assert_eq!(held["pointing_loop"], true);
+    assert_eq!(held["remedies"], serde_json::json!([]));
+    for a in ["pan", "tilt"] {
+        let f = &free["axes"][a];
+        let h = &held["axes"][a];
+        let g = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+        println!(
+            "{a}: rate loops alone: jitter {:.1}, wideband {:.1} µrad; pointing loop: whole {:.1} (jitter {:.1}, drift {:.1}) µrad",
+            g(f, "los_rms_urad"),
+            g(f, "los_rms_wideband_urad"),
+            g(h, "los_rms_urad"),
+            g(h, "los_jitter_urad"),
+            g(h, "los_drift_urad")
+        );
+        // Without the angle loop los_rms_urad is the jitter; with it, the whole error.
+        assert_eq!(g(f, "los_rms_urad"), g(f, "los_jitter_urad"));
+        let split = g(h, "los_jitter_urad").hypot(g(h, "los_drift_urad"));
+        assert!((split / g(h, "los_rms_urad") - 1.0).abs() < 0.1, "{h}");
+        assert!(
+            g(h, "los_rms_urad") < 0.3 * g(f, "los_rms_wideband_urad"),
+            "{h}"
+        );
+    }
 }

@@ -1,17 +1,45 @@
-//! The loop nodes run the per-axis model: a gimbal config with the 3-D `kinematics` section is
-//! refused in one line before any DDS is opened (`eots simulate` runs it), rather than run as
-//! something it does not say.
+//! The loop nodes run the per-axis rate loops: a gimbal config with the 3-D `kinematics` or a
+//! `pointing_loop` is refused in one line before any DDS is opened (`eots simulate` runs it),
+//! rather than run as something it does not say.
 
 use std::process::Command;
 
 use eots_testkit::workspace_root;
 
 #[test]
-fn the_loop_nodes_refuse_a_3d_config_in_one_line() {
-    let cfg = workspace_root().join("launch_configs/paper_pointed.yaml");
-    for exe in [
-        env!("CARGO_BIN_EXE_gimbal_plant"),
-        env!("CARGO_BIN_EXE_stabilization_controller"),
+fn the_loop_nodes_refuse_what_they_do_not_run_in_one_line() {
+    let root = workspace_root();
+    let pointed = root.join("launch_configs/paper_pointed.yaml");
+    // The paper config with a pointing loop (its profile path made absolute for the copy).
+    let held = eots_testkit::scratch_dir("per_axis_only").join("paper_held.yaml");
+    let text = std::fs::read_to_string(root.join("launch_configs/paper.yaml"))
+        .unwrap()
+        .replace(
+            "profile: profiles/paper.yaml",
+            &format!(
+                "profile: {}",
+                root.join("launch_configs/profiles/paper.yaml").display()
+            ),
+        )
+        .replace(
+            "pan:\n  base_axis: yaw",
+            "pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
+             attitude_noise_rad: 0.0\n    drift_rad_s: 0.0\npan:\n  base_axis: yaw",
+        );
+    std::fs::write(&held, text).unwrap();
+    for (exe, cfg, what) in [
+        (env!("CARGO_BIN_EXE_gimbal_plant"), &pointed, "kinematics"),
+        (
+            env!("CARGO_BIN_EXE_stabilization_controller"),
+            &pointed,
+            "kinematics",
+        ),
+        (env!("CARGO_BIN_EXE_gimbal_plant"), &held, "pointing_loop"),
+        (
+            env!("CARGO_BIN_EXE_stabilization_controller"),
+            &held,
+            "pointing_loop",
+        ),
     ] {
         let out = Command::new(exe)
             .args(["--ros-args", "-p"])
@@ -25,7 +53,7 @@ fn the_loop_nodes_refuse_a_3d_config_in_one_line() {
         assert_eq!(out.status.code(), Some(2), "{exe}: {stderr}");
         assert_eq!(stderr.lines().count(), 1, "{exe}: {stderr}");
         assert!(
-            stderr.contains("kinematics") && stderr.contains("eots simulate"),
+            stderr.contains(what) && stderr.contains("eots simulate"),
             "{exe}: {stderr}"
         );
     }
