@@ -303,6 +303,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                     "phase_margin_deg": r.margins.phase_margin_deg,
                     "crossover_hz": r.margins.crossover_hz,
                     "base_axis": cfg.axis(r.axis).base_axis.name(),
+                    "remedies": cfg.axis(r.axis).remedies.names(),
                 }),
             )
         })
@@ -315,8 +316,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                 "duration_s": cfg.simulation.duration_s, "settle_s": cfg.simulation.settle_s,
                 "seed": cfg.simulation.seed, "axes": axes_json,
                 "pointing_loop": cfg.pointing_loop.is_some(),
-                // Disturbance-rejection remedies switched on (none exist yet).
-                "remedies": Vec::<String>::new(),
+                // Disturbance-rejection remedies switched on, on either axis.
+                "remedies": remedies_on(cfg),
                 "kinematics": cfg.kinematics.map(|k| json!({
                     "model": "3d", "pan_rad": k.pan_rad, "tilt_rad": k.tilt_rad,
                 })),
@@ -386,6 +387,22 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
         )
     );
     Ok(())
+}
+
+/// The remedies switched on on either axis, each once, in the order [`AxisRemedies::names`]
+/// lists them.
+///
+/// [`AxisRemedies::names`]: eots_core::remedies::AxisRemedies::names
+fn remedies_on(cfg: &eots_core::gimbal_config::GimbalConfig) -> Vec<&'static str> {
+    let mut on: Vec<&'static str> = Vec::new();
+    for axis in GimbalAxis::ALL {
+        for name in cfg.axis(axis).remedies.names() {
+            if !on.contains(&name) {
+                on.push(name);
+            }
+        }
+    }
+    on
 }
 
 /// `simulate --out X.csv`: `t_s`, then per axis LOS, rate, torque, friction and base rate, one

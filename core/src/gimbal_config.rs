@@ -8,6 +8,7 @@ use crate::controller::{ControllerShape, LinearAxis, RateController};
 use crate::plant::AxisPlant;
 use crate::pointing::PointingLoopConfig;
 use crate::rate_loop::LoopModel;
+use crate::remedies::AxisRemedies;
 use crate::series::BodyAxis;
 use crate::simulate::{AxisLoop, GyroModel, SimTiming};
 use crate::synth::SynthMethod;
@@ -34,6 +35,13 @@ pub struct AxisConfig {
     pub actuator: Actuator,
     pub gyro: GyroModel,
     pub controller: RateController,
+    /// Disturbance rejection beyond the loop's gain, each with its own model (absent: none).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub remedies: AxisRemedies,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 /// Where the drone's rate comes from.
@@ -240,6 +248,7 @@ impl GimbalConfig {
             torque_limit_nm: a.actuator.torque_limit_nm,
             gyro: a.gyro,
             delay_samples: self.delay_samples,
+            remedies: a.remedies,
         }
     }
 
@@ -453,6 +462,13 @@ impl GimbalConfig {
             }
             if let Some(bw) = a.gyro.bandwidth_hz {
                 positive(&f("gyro.bandwidth_hz"), bw)?;
+            }
+            if let Some(fc) = &a.remedies.friction_compensation {
+                let g = |name: &str| f(&format!("remedies.friction_compensation.{name}"));
+                non_negative(&g("coulomb_nm"), fc.coulomb_nm)?;
+                non_negative(&g("viscous_nm_s_per_rad"), fc.viscous_nm_s_per_rad)?;
+                positive(&g("smoothing_rad_s"), fc.smoothing_rad_s)?;
+                non_negative(&g("encoder_resolution_rad"), fc.encoder_resolution_rad)?;
             }
             let c = &a.controller;
             positive(&f("controller.kp_nm_s_per_rad"), c.kp_nm_s_per_rad)?;

@@ -25,8 +25,9 @@ use crate::kinematics::{
 };
 use crate::pointing::{AxisPointing, InsError, PointingLoopConfig};
 use crate::rate_loop::DiscreteRateController;
+use crate::remedies::FrictionCompensator;
 use crate::series::BodyAxis;
-use crate::simulate::{AxisLoop, AxisSim, AxisTrace, SimError, SimTiming};
+use crate::simulate::{AxisLoop, AxisSim, AxisTrace, SimError, SimTiming, with_feedforward};
 use crate::streams;
 
 /// The base's body rates at the plant rate, rad/s, from t = 0 (REP-103 body axes).
@@ -124,6 +125,11 @@ pub fn simulate_gimbal(
             }),
         )
     });
+    let mut friction_ff = loops.map(|l| {
+        l.remedies
+            .friction_compensation
+            .map(|m| FrictionCompensator::new(m, timing.loop_rate_hz))
+    });
     trace.pan.pointing_loop = outer.is_some();
     trace.tilt.pointing_loop = outer.is_some();
     let mut attitude = UnitQuaternion::identity();
@@ -185,7 +191,13 @@ pub fn simulate_gimbal(
         let traces = [&mut trace.pan, &mut trace.tilt];
         for (i, (sim, t)) in sims.into_iter().zip(traces).enumerate() {
             let (b, m) = (axis_bases[i], measured[i]);
-            let command = controllers[i].update(setpoints[i] - m);
+            let joint = [joints.pan_rad, joints.tilt_rad][i];
+            let command = with_feedforward(
+                controllers[i].update(setpoints[i] - m),
+                friction_ff[i].as_mut(),
+                joint,
+                loops[i].torque_limit_nm,
+            );
             let state = sim.state();
             t.los_rad.push(state.angle_rad);
             t.rate_rad_s.push(state.rate_rad_s);

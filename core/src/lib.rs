@@ -29,7 +29,7 @@
 //! profile), [`synth`] (Eq. 3 and random-phase), [`streams`] (which random stream draws what),
 //! [`stats`], [`paper`] (the paper's own tables); then the loop: [`lti`], [`controller`],
 //! [`plant`], [`rate_loop`], [`simulate`], [`kinematics`] and [`gimbal_sim`] (the two-axis gimbal in 3-D), [`pointing`] (the
-//! angle loop around the rate loop),
+//! angle loop around the rate loop), [`remedies`] (disturbance rejection beyond the loop gain),
 //! [`los_statistics`], [`stability`], [`stabilization`], [`gimbal_config`], [`identify`],
 //! [`tune`].
 //!
@@ -70,6 +70,7 @@ pub mod pointing;
 pub mod profile;
 pub mod psd;
 pub mod rate_loop;
+pub mod remedies;
 pub mod sampling;
 pub mod series;
 pub mod simulate;

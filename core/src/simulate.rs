@@ -16,6 +16,7 @@ use crate::los_statistics::{LosStatistics, SettleTooLong};
 use crate::plant::{AxisPlant, AxisState, FixedStep};
 use crate::pointing::{AxisPointing, InsError, PointingLoopConfig};
 use crate::rate_loop::DiscreteRateController;
+use crate::remedies::{AxisRemedies, FrictionCompensator};
 use crate::stats::{peak_abs, rms};
 use crate::synth::unit_interval;
 
@@ -40,6 +41,8 @@ pub struct AxisLoop {
     pub gyro: GyroModel,
     /// Control periods between a gyro sample and the torque it causes (1: one-sample delay).
     pub delay_samples: u32,
+    /// Disturbance rejection beyond the loop's gain ([`crate::remedies`]).
+    pub remedies: AxisRemedies,
 }
 
 /// Rates and duration of a simulation.
@@ -292,6 +295,20 @@ pub fn simulate_axis(
     simulate_axis_pointed(axis, base_rate_rad_s, timing, seed, stream, None)
 }
 
+/// The loop's command plus the friction feedforward for the joint angle the encoder reads,
+/// within the torque limit (the command alone is already within it).
+pub(crate) fn with_feedforward(
+    command_nm: f64,
+    friction: Option<&mut FrictionCompensator>,
+    joint_rad: f64,
+    torque_limit_nm: f64,
+) -> f64 {
+    match friction {
+        Some(f) => (command_nm + f.torque_nm(joint_rad)).clamp(-torque_limit_nm, torque_limit_nm),
+        None => command_nm,
+    }
+}
+
 /// The pointing loop of a per-axis run: its config, and the random streams of the INS error
 /// about the axis' base axis and of the tracker noise.
 #[derive(Debug, Clone, Copy)]
@@ -327,6 +344,10 @@ pub fn simulate_axis_pointed(
             AxisPointing::new(p.config, timing.loop_rate_hz, seed, p.tracker_stream),
         )
     });
+    let mut friction_ff = axis
+        .remedies
+        .friction_compensation
+        .map(|m| FrictionCompensator::new(m, timing.loop_rate_hz));
     let mut trace = AxisTrace::with_capacity(timing.loop_rate_hz, periods);
     trace.pointing_loop = outer.is_some();
     for k in 0..periods {
@@ -339,7 +360,12 @@ pub fn simulate_axis_pointed(
             }
             None => 0.0,
         };
-        let command = controller.update(setpoint - measured);
+        let command = with_feedforward(
+            controller.update(setpoint - measured),
+            friction_ff.as_mut(),
+            state.angle_rad - sim.base_angle_rad(),
+            axis.torque_limit_nm,
+        );
         trace.los_rad.push(state.angle_rad);
         trace.rate_rad_s.push(state.rate_rad_s);
         trace.gyro_rad_s.push(measured);
@@ -438,6 +464,7 @@ pub(crate) mod tests {
             torque_limit_nm: 1.0,
             gyro: GyroModel::default(),
             delay_samples: 1,
+            remedies: AxisRemedies::default(),
         }
     }
 

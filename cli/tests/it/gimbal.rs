@@ -542,3 +542,46 @@ fn the_pointing_loop_reports_the_whole_pointing_error() {
         );
     }
 }
+
+/// Friction compensation (`<axis>.remedies.friction_compensation`) on the tilt axis only:
+/// `simulate --json` lists it at the top and on that axis, and with the model 30 % under the
+/// true friction it still lowers the tilt jitter the paper gimbal's Coulomb friction causes.
+#[test]
+fn friction_compensation_is_reported_and_lowers_the_jitter() {
+    let root = workspace_root();
+    let paper = root.join("launch_configs/paper.yaml");
+    let text = std::fs::read_to_string(&paper).unwrap().replace(
+        "profile: profiles/paper.yaml",
+        &format!(
+            "profile: {}",
+            path(&root.join("launch_configs/profiles/paper.yaml"))
+        ),
+    );
+    let cfg = scratch_dir("friction_compensation_cli").join("paper_fc.yaml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "{}\n  remedies:\n    friction_compensation:\n      coulomb_nm: 0.001\n      \
+             viscous_nm_s_per_rad: 0.0012\n      smoothing_rad_s: 0.002\n      \
+             encoder_resolution_rad: 6.0e-6\n",
+            text.trim_end()
+        ),
+    )
+    .unwrap();
+    let free = json(&["simulate", "--config", &path(&paper), "--json"]);
+    let fc = json(&["simulate", "--config", &path(&cfg), "--json"]);
+    assert_eq!(free["remedies"], serde_json::json!([]));
+    assert_eq!(fc["remedies"], serde_json::json!(["friction_compensation"]));
+    assert_eq!(
+        fc["axes"]["tilt"]["remedies"],
+        serde_json::json!(["friction_compensation"])
+    );
+    assert_eq!(fc["axes"]["pan"]["remedies"], serde_json::json!([]));
+    assert_eq!(
+        fc["axes"]["pan"]["los_rms_urad"],
+        free["axes"]["pan"]["los_rms_urad"]
+    );
+    let tilt = |v: &serde_json::Value| v["axes"]["tilt"]["los_rms_urad"].as_f64().unwrap();
+    println!("tilt jitter {:.2} → {:.2} µrad", tilt(&free), tilt(&fc));
+    assert!(tilt(&fc) < 0.9 * tilt(&free));
+}
