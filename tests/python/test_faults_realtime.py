@@ -377,6 +377,15 @@ def baseline(tmp_path_factory):
     return b
 
 
+def rclpy_process(domain_id, script, log):
+    """`script` run by this Python (rclpy) in a process of its own on `domain_id`, loopback
+    discovery, dying with us."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return subprocess.Popen([*_DIE_WITH_US, sys.executable, "-c", script], env=env,
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
 def rclpy_subscriber(domain_id, log):
     """A plain rclpy subscriber of /gimbal/gyro with the default (reliable) QoS, in its own
     process, as `ros2 topic echo` would be."""
@@ -391,10 +400,7 @@ def rclpy_subscriber(domain_id, log):
         "    if count[0] == 1: print('first sample', flush=True)\n"
         "n.create_subscription(Imu, '/gimbal/gyro', cb, 10)\n"
         "rclpy.spin(n)\n")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.Popen([*_DIE_WITH_US, sys.executable, "-c", script], env=env,
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    return rclpy_process(domain_id, script, log)
 
 
 def our_subscriber(domain_id, path, log):
@@ -667,10 +673,7 @@ def effort_logger(domain_id, path, log):
         "n.create_subscription(Float64MultiArray, '/gimbal/effort_command', cb, 1000)\n"
         "print('subscribed', flush=True)\n"
         "rclpy.spin(n)\n")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.Popen([*_DIE_WITH_US, sys.executable, "-c", script], env=env,
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    return rclpy_process(domain_id, script, log)
 
 
 def test_f_killed_identify_live_leaves_the_gimbal_at_zero_torque(tmp_path, ros_domain_id):

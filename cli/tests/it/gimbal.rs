@@ -498,20 +498,13 @@ fn the_pointing_loop_reports_the_whole_pointing_error() {
     let root = workspace_root();
     let paper = root.join("launch_configs/paper.yaml");
     let dir = scratch_dir("pointing_loop_cli");
-    let text = std::fs::read_to_string(&paper).unwrap().replace(
-        "pan:\n  base_axis: yaw",
-        "pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
-         attitude_noise_rad: 20.0e-6\n    drift_rad_s: 0.0\npan:\n  base_axis: yaw",
-    );
     let held_cfg = dir.join("paper_held.yaml");
     std::fs::write(
         &held_cfg,
-        text.replace(
-            "profile: profiles/paper.yaml",
-            &format!(
-                "profile: {}",
-                path(&root.join("launch_configs/profiles/paper.yaml"))
-            ),
+        eots_testkit::paper_config_text().replace(
+            "pan:\n  base_axis: yaw",
+            "pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
+             attitude_noise_rad: 20.0e-6\n    drift_rad_s: 0.0\npan:\n  base_axis: yaw",
         ),
     )
     .unwrap();
@@ -550,13 +543,7 @@ fn the_pointing_loop_reports_the_whole_pointing_error() {
 fn friction_compensation_is_reported_and_lowers_the_jitter() {
     let root = workspace_root();
     let paper = root.join("launch_configs/paper.yaml");
-    let text = std::fs::read_to_string(&paper).unwrap().replace(
-        "profile: profiles/paper.yaml",
-        &format!(
-            "profile: {}",
-            path(&root.join("launch_configs/profiles/paper.yaml"))
-        ),
-    );
+    let text = eots_testkit::paper_config_text();
     let cfg = scratch_dir("friction_compensation_cli").join("paper_fc.yaml");
     std::fs::write(
         &cfg,

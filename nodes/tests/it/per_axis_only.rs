@@ -13,15 +13,7 @@ fn the_loop_nodes_refuse_what_they_do_not_run_in_one_line() {
     // The paper config (its profile path made absolute for the copies) with a pointing loop,
     // and with friction compensation on the tilt axis (the file's last section).
     let dir = eots_testkit::scratch_dir("per_axis_only");
-    let paper = std::fs::read_to_string(root.join("launch_configs/paper.yaml"))
-        .unwrap()
-        .replace(
-            "profile: profiles/paper.yaml",
-            &format!(
-                "profile: {}",
-                root.join("launch_configs/profiles/paper.yaml").display()
-            ),
-        );
+    let paper = eots_testkit::paper_config_text();
     let held = dir.join("paper_held.yaml");
     std::fs::write(
         &held,

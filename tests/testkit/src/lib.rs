@@ -74,6 +74,21 @@ pub fn shared_file(test_name: &str, relative: &str) -> Option<PathBuf> {
 }
 
 /// A fresh scratch directory under the workspace `target/`, removed and re-created per call.
+/// `launch_configs/paper.yaml` as text with its profile path made absolute: the base of a
+/// test's config variant written anywhere (a section added or a value replaced).
+pub fn paper_config_text() -> String {
+    let root = workspace_root();
+    std::fs::read_to_string(root.join("launch_configs/paper.yaml"))
+        .expect("launch_configs/paper.yaml")
+        .replace(
+            "profile: profiles/paper.yaml",
+            &format!(
+                "profile: {}",
+                root.join("launch_configs/profiles/paper.yaml").display()
+            ),
+        )
+}
+
 pub fn scratch_dir(name: &str) -> PathBuf {
     let dir = workspace_root().join("target/test-scratch").join(name);
     let _ = std::fs::remove_dir_all(&dir);
