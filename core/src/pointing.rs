@@ -94,7 +94,7 @@ impl InsError {
 
     /// The error at control period `k` (call once per period, in order).
     pub fn at(&mut self, k: u64) -> f64 {
-        if k % self.periods_per_output == 0 && self.noise_rad > 0.0 {
+        if k.is_multiple_of(self.periods_per_output) && self.noise_rad > 0.0 {
             self.held_noise_rad = self.noise_rad * standard_normal(&mut self.rng);
         }
         self.drift_rad_s * k as f64 / self.loop_rate_hz + self.held_noise_rad
@@ -134,7 +134,7 @@ impl TrackerCorrection {
     }
 
     fn update(&mut self, k: u64, true_error_rad: f64, estimate_rad: f64) -> f64 {
-        if k % self.periods_per_frame == 0 {
+        if k.is_multiple_of(self.periods_per_frame) {
             let measured = true_error_rad + self.model.noise_rad * standard_normal(&mut self.rng);
             self.in_flight
                 .push_back((k + self.latency_periods, measured - estimate_rad));
@@ -245,7 +245,7 @@ mod tests {
             // The whole error splits into jitter and drift (the high-pass splits the power).
             let split = h.los_jitter_urad.hypot(h.los_drift_urad);
             assert!((split / h.los_rms_urad - 1.0).abs() < 0.1, "{h:?}");
-            assert_eq!(held.trace.pointing_loop, true);
+            assert!(held.trace.pointing_loop);
         }
     }
 

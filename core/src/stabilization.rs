@@ -104,23 +104,19 @@ pub fn run_with_body_rates(
         .iter()
         .map(|&axis| {
             // The axis' trace in the LOS's terms: `los_rad` the 3-D LOS error in the axis'
-            // sense, `base_angle_rad` what keeps `joint − joint₀ = los − base_angle` true.
+            // sense, `base_angle_rad` what keeps `joint = los − base_angle` true (the joint
+            // states a recording of the run shows are then the encoders').
             let mut trace = run.axis(axis).clone();
-            let joint0 = match axis {
-                GimbalAxis::Pan => k.pan_rad,
-                GimbalAxis::Tilt => k.tilt_rad,
-            };
             trace.los_rad = run.los_error_rad(axis).to_vec();
             trace.base_angle_rad = trace
                 .los_rad
                 .iter()
                 .zip(&run.joints)
                 .map(|(los, j)| {
-                    let joint = match axis {
+                    los - match axis {
                         GimbalAxis::Pan => j.pan_rad,
                         GimbalAxis::Tilt => j.tilt_rad,
-                    };
-                    los - (joint - joint0)
+                    }
                 })
                 .collect();
             axis_run(config, axis, trace)

@@ -462,8 +462,42 @@ fn a_gimbal_pointed_aside_and_down_feels_the_roll() {
         get(&flat, "tilt", "disturbance_rms_rad_s")
     );
 
-    // The node suite runs the per-axis model: a launch of this config is refused up front.
+    // A recording of the run shows the encoders: the joints about 45° and 30°, turning against
+    // the drone's attitude (tens of mrad).
     let dir = scratch_dir("launch_pointed");
+    let bag = dir.join("pointed.mcap");
+    json(&[
+        "simulate",
+        "--config",
+        &path(&root.join("launch_configs/paper_pointed.yaml")),
+        "--duration",
+        "10",
+        "--out",
+        &path(&bag),
+        "--json",
+    ]);
+    let joints = eots_io::read_topic::<eots_msgs::sensor_msgs::JointState>(
+        &bag,
+        "/gimbal/joint_states",
+        eots_msgs::sensor_msgs::JointState::TYPE_NAME,
+    )
+    .unwrap();
+    assert!(joints.len() > 9000, "{} joint states", joints.len());
+    for (i, at) in [std::f64::consts::FRAC_PI_4, 30f64.to_radians()]
+        .into_iter()
+        .enumerate()
+    {
+        let p: Vec<f64> = joints.iter().map(|(_, j)| j.position[i]).collect();
+        let mean = p.iter().sum::<f64>() / p.len() as f64;
+        let worst = p.iter().map(|x| (x - at).abs()).fold(0.0, f64::max);
+        println!("joint {i}: mean {mean:.4} rad (pointed at {at:.4}), at most {worst:.4} away");
+        assert!(
+            (mean - at).abs() < 0.05 && worst < 0.15,
+            "joint {i}: {mean}, {worst}"
+        );
+    }
+
+    // The node suite runs the per-axis model: a launch of this config is refused up front.
     let launch = dir.join("pointed_launch.yaml");
     let text = std::fs::read_to_string(root.join("launch_configs/paper_launch.yaml"))
         .unwrap()
