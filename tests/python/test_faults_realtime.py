@@ -508,9 +508,12 @@ def test_b_restarted_controller_does_not_slew_the_gimbal(tmp_path, ros_domain_id
     # first 0.5 s window after the restart is 5-25x the fault-free jitter, the next one up to
     # 1.7x, from 1 s on the windows are the fault-free ones. A median of 4 windows scatters
     # +-15 % within a fault-free run and its median +-10 % from run to run, so 20 % (or the
-    # 90th percentile) fails a recovered loop one run in five; 50 % is ~3 sigma, and a loop
-    # still in its transient, slewing or open is several times over it.
-    assert_jitter_close(first_s, ref, "1-3 s after the restart", tolerance=0.5)
+    # 90th percentile) fails a recovered loop one run in five. 50 % (~3 sigma of that) failed
+    # once in CI too (pan 52.9 against 33.6 µrad, tilt 1.34x, the long stretch within 20 %, the
+    # transient's rate 0.072 rad/s against 0.054 in the measured restarts: a slower recovery on
+    # a loaded VM, docs/faults.md). 2x still fails a loop in its transient, slewing or open,
+    # which is 5-25x the fault-free jitter.
+    assert_jitter_close(first_s, ref, "1-3 s after the restart", tolerance=1.0)
 
 
 # ---- (c) ----
