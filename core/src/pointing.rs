@@ -13,7 +13,6 @@
 use std::collections::VecDeque;
 
 use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::simulate::standard_normal;
@@ -75,8 +74,7 @@ pub struct InsError {
 
 impl InsError {
     pub fn new(model: &InsModel, loop_rate_hz: f64, seed: u64, stream: u64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(stream);
+        let mut rng = crate::streams::rng(seed, stream);
         let sign = if unit_interval(&mut rng) < 0.5 {
             -1.0
         } else {
@@ -119,8 +117,7 @@ struct TrackerCorrection {
 
 impl TrackerCorrection {
     fn new(model: TrackerModel, loop_rate_hz: f64, seed: u64, stream: u64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(stream);
+        let rng = crate::streams::rng(seed, stream);
         let frame_s = 1.0 / model.rate_hz;
         TrackerCorrection {
             rng,

@@ -8,7 +8,6 @@
 //! gives the same bits.
 
 use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::RateController;
@@ -179,8 +178,7 @@ impl AxisSim {
             });
         }
         let dt_loop = 1.0 / timing.loop_rate_hz;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(stream);
+        let rng = crate::streams::rng(seed, stream);
         Ok(Self {
             plant: FixedStep::new(axis.plant, 1.0 / timing.plant_rate_hz),
             sub_steps: ratio.round() as usize,

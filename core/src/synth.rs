@@ -7,7 +7,7 @@
 use std::f64::consts::TAU;
 
 use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::rand_core::Rng;
 use realfft::{RealFftPlanner, num_complex::Complex};
 use serde::{Deserialize, Serialize};
 
@@ -69,12 +69,6 @@ fn random_phase(rng: &mut ChaCha8Rng) -> f64 {
     unit_interval(rng) * TAU
 }
 
-fn axis_rng(seed: u64, stream: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    rng
-}
-
 fn sample_count(duration_s: f64, rate_hz: f64) -> Result<usize, SynthError> {
     if !(duration_s.is_finite() && duration_s > 0.0) {
         return Err(SynthError::BadDuration(duration_s));
@@ -100,7 +94,7 @@ pub fn synthesize(
     method: SynthMethod,
 ) -> Result<Synthesized, SynthError> {
     let n = sample_count(duration_s, rate_hz)?;
-    let mut rng = axis_rng(seed, stream);
+    let mut rng = crate::streams::rng(seed, stream);
     Ok(match method {
         SynthMethod::Sines => sum_of_sines(bands, n, rate_hz, &mut rng),
         SynthMethod::RandomPhase => random_phase_lines(bands, n, rate_hz, &mut rng),
@@ -143,7 +137,11 @@ impl SineStream {
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(SynthError::BadRate(rate_hz));
         }
-        Ok(Self::with_rng(bands, rate_hz, &mut axis_rng(seed, stream)))
+        Ok(Self::with_rng(
+            bands,
+            rate_hz,
+            &mut crate::streams::rng(seed, stream),
+        ))
     }
 
     fn with_rng(bands: &[BandPower], rate_hz: f64, rng: &mut ChaCha8Rng) -> Self {
@@ -300,7 +298,7 @@ mod tests {
         let s = synthesize(&bands, 1.0, 100.0, 7, 0, SynthMethod::Sines).unwrap();
         let a = peak_amplitude(0.25, 2.0);
         assert!((a - 1.0).abs() < 1e-15);
-        let phase = random_phase(&mut axis_rng(7, 0));
+        let phase = random_phase(&mut crate::streams::rng(7, 0));
         for (i, v) in s.samples.iter().enumerate() {
             let t = i as f64 / 100.0;
             let expect = a * (TAU * 1.0 * t + phase).sin();

@@ -8,7 +8,6 @@
 //! noise stream, so two candidates differ only by their gains.
 
 use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use super::{TuneError, TuneLimits, compass_search};
@@ -82,14 +81,10 @@ impl PlantVariant {
     }
 }
 
-/// The random stream of the variant draws (clear of `crate::streams`' ids).
-const VARIANT_STREAM: u64 = 32;
-
 /// `n` plants: the nominal one first, then `n − 1` drawn uniformly within `bounds` from `seed`;
 /// half of the drawn ones (alternately) with the extra delay.
 pub fn variants(bounds: &VariantBounds, n: usize, seed: u64) -> Vec<PlantVariant> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(VARIANT_STREAM);
+    let mut rng = crate::streams::rng(seed, crate::streams::ROBUST_VARIANTS);
     let mut out = vec![PlantVariant::NOMINAL];
     let within = |rng: &mut ChaCha8Rng, frac: f64| 1.0 + frac * (2.0 * unit_interval(rng) - 1.0);
     for index in 1..n.max(1) {
