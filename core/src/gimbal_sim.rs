@@ -21,7 +21,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use crate::gimbal_config::GimbalAxis;
 use crate::kinematics::{
     AzEl, JointAngles, LosError, base_coupling, integrate_body_rate, line_of_sight,
-    payload_attitude,
+    payload_attitude, secant_pan_rate,
 };
 use crate::pointing::{AxisPointing, InsError, PointingLoopConfig};
 use crate::rate_loop::DiscreteRateController;
@@ -147,7 +147,10 @@ pub fn simulate_gimbal(
         let cross_elevation_rad_s =
             sin_t * coupling.pan_frame_x_rad_s + cos_t * pan.state().rate_rad_s;
         let measured = [
-            pan.sample_gyro_sensing(cross_elevation_rad_s) / cos_t,
+            secant_pan_rate(
+                pan.sample_gyro_sensing(cross_elevation_rad_s),
+                joints.tilt_rad,
+            ),
             tilt.sample_gyro(),
         ];
         let error = LosError::of(
@@ -178,7 +181,10 @@ pub fn simulate_gimbal(
                 );
                 let depression =
                     axes[1].rate_command(k, -estimate.elevation_rad, -error.elevation_rad);
-                [cross_elevation / cos_t, depression]
+                [
+                    secant_pan_rate(cross_elevation, joints.tilt_rad),
+                    depression,
+                ]
             }
         };
 
@@ -198,17 +204,7 @@ pub fn simulate_gimbal(
                 joint,
                 loops[i].torque_limit_nm,
             );
-            let state = sim.state();
-            t.los_rad.push(state.angle_rad);
-            t.rate_rad_s.push(state.rate_rad_s);
-            t.gyro_rad_s.push(m);
-            t.base_rate_rad_s.push(b[0]);
-            t.base_angle_rad.push(sim.base_angle_rad());
-            t.command_nm.push(command);
-            let torque = sim.advance(command, b);
-            t.torque_nm.push(torque);
-            t.friction_nm.push(sim.last_torque_and_friction_nm().1);
-            t.stuck.push(sim.state().stuck);
+            t.advance(sim, m, command, b);
         }
         // The base's attitude over the period: its mean body rate (the trapezoid of the plant
         // samples, as the axes integrate their base angles), one rotation per period.

@@ -364,21 +364,40 @@ pub fn simulate_axis_pointed(
             state.angle_rad - sim.base_angle_rad(),
             axis.torque_limit_nm,
         );
-        trace.los_rad.push(state.angle_rad);
-        trace.rate_rad_s.push(state.rate_rad_s);
-        trace.gyro_rad_s.push(measured);
-        trace.base_rate_rad_s.push(base_rate_rad_s[k * sub]);
-        trace.base_angle_rad.push(sim.base_angle_rad());
-        trace.command_nm.push(command);
-        let torque = sim.advance(command, &base_rate_rad_s[k * sub..=(k + 1) * sub]);
-        trace.torque_nm.push(torque);
-        trace.friction_nm.push(sim.last_torque_and_friction_nm().1);
-        trace.stuck.push(sim.state().stuck);
+        trace.advance(
+            &mut sim,
+            measured,
+            command,
+            &base_rate_rad_s[k * sub..=(k + 1) * sub],
+        );
     }
     Ok(trace)
 }
 
 impl AxisTrace {
+    /// Records one control period of `sim`, whose gyro read `measured` and whose controller
+    /// commanded `command_nm`: the state at its start, then the period advanced on the base
+    /// rate `base_rad_s` (`sub_steps() + 1` plant samples) and what it applied.
+    pub(crate) fn advance(
+        &mut self,
+        sim: &mut AxisSim,
+        measured: f64,
+        command_nm: f64,
+        base_rad_s: &[f64],
+    ) {
+        let state = sim.state();
+        self.los_rad.push(state.angle_rad);
+        self.rate_rad_s.push(state.rate_rad_s);
+        self.gyro_rad_s.push(measured);
+        self.base_rate_rad_s.push(base_rad_s[0]);
+        self.base_angle_rad.push(sim.base_angle_rad());
+        self.command_nm.push(command_nm);
+        let torque = sim.advance(command_nm, base_rad_s);
+        self.torque_nm.push(torque);
+        self.friction_nm.push(sim.last_torque_and_friction_nm().1);
+        self.stuck.push(sim.state().stuck);
+    }
+
     pub(crate) fn with_capacity(loop_rate_hz: f64, periods: usize) -> Self {
         let series = || Vec::with_capacity(periods);
         Self {
