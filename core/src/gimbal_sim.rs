@@ -19,15 +19,13 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::gimbal_config::GimbalAxis;
+use crate::gimbal_controller::{BaseAttitude, Geometry, GimbalController, PeriodInput};
 use crate::kinematics::{
-    AzEl, JointAngles, LosError, base_coupling, integrate_body_rate, line_of_sight,
-    payload_attitude, secant_pan_rate,
+    AttitudeIntegrator, AzEl, JointAngles, LosError, base_coupling, level_los, line_of_sight,
+    payload_attitude,
 };
-use crate::pointing::{AxisPointing, InsError, PointingLoopConfig};
-use crate::rate_loop::DiscreteRateController;
-use crate::remedies::FrictionCompensator;
-use crate::series::BodyAxis;
-use crate::simulate::{AxisLoop, AxisSim, AxisTrace, SimError, SimTiming, with_feedforward};
+use crate::pointing::{PointingLoopConfig, TrackerCamera, TrackerFrame};
+use crate::simulate::{AxisLoop, AxisSim, AxisTrace, SimError, SimTiming};
 use crate::streams;
 
 /// The base's body rates at the plant rate, rad/s, from t = 0 (REP-103 body axes).
@@ -78,6 +76,172 @@ impl GimbalTrace {
     }
 }
 
+/// What the gimbal gives at the start of a control period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantSample {
+    /// The payload gyro: [cross-elevation, elevation] rad/s (the pan loop divides the first
+    /// by `cos θ`).
+    pub gyro_rad_s: [f64; 2],
+    /// The encoders: absolute joint angles.
+    pub joints: JointAngles,
+    /// The LOS error against the LOS at t = 0: [to the left, down], rad (what only a
+    /// simulator knows; a tracker measures it).
+    pub los_error_rad: [f64; 2],
+}
+
+/// The simulated two-axis gimbal on its moving base: both axes' plants, sensors and delay, the
+/// base's attitude, and the kinematics between them. `simulate_gimbal` closes the loop around
+/// it in-process; the `gimbal_plant` node closes it over DDS with the same calls.
+#[derive(Debug, Clone)]
+pub struct GimbalPlant {
+    pan: AxisSim,
+    tilt: AxisSim,
+    pointing: JointAngles,
+    /// Where the LOS pointed at t = 0: the reference of the LOS error.
+    reference: AzEl,
+    /// The base's attitude at the plant rate, integrated the way the `disturbance_source`
+    /// node integrates what it publishes.
+    attitude: AttitudeIntegrator,
+    attitude_now: UnitQuaternion<f64>,
+    /// The base's body rate at the period's start.
+    base_now: Vector3<f64>,
+    joints_now: JointAngles,
+    tilt_base: Vec<f64>,
+}
+
+impl GimbalPlant {
+    /// Both axes at rest pointed at `pointing`, on a level base turning at `first_base_rad_s`
+    /// (its body rate at t = 0). The gyro noise of each axis uses `seed` with
+    /// `gyro_streams[axis]`.
+    pub fn new(
+        loops: [&AxisLoop; 2],
+        pointing: JointAngles,
+        timing: &SimTiming,
+        first_base_rad_s: Vector3<f64>,
+        seed: u64,
+        gyro_streams: [u64; 2],
+    ) -> Result<Self, SimError> {
+        let c0 = base_coupling(&first_base_rad_s, pointing.pan_rad);
+        let pan = AxisSim::new(loops[0], timing, c0.pan_axis_rad_s, seed, gyro_streams[0])?;
+        let tilt = AxisSim::new(loops[1], timing, c0.tilt_axis_rad_s, seed, gyro_streams[1])?;
+        let mut attitude = AttitudeIntegrator::level(1.0 / timing.plant_rate_hz);
+        let attitude_now = attitude.push(first_base_rad_s);
+        let sub = pan.sub_steps();
+        Ok(GimbalPlant {
+            pan,
+            tilt,
+            pointing,
+            reference: level_los(pointing),
+            attitude,
+            attitude_now,
+            base_now: first_base_rad_s,
+            joints_now: pointing,
+            tilt_base: vec![0.0; sub + 1],
+        })
+    }
+
+    /// Plant steps per control period.
+    pub fn sub_steps(&self) -> usize {
+        self.pan.sub_steps()
+    }
+
+    pub fn axis(&self, axis: GimbalAxis) -> &AxisSim {
+        match axis {
+            GimbalAxis::Pan => &self.pan,
+            GimbalAxis::Tilt => &self.tilt,
+        }
+    }
+
+    /// The base's attitude now (body to world).
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        self.attitude_now
+    }
+
+    /// The joint angles now: where they pointed at t = 0 plus each axis' turn on its bearing.
+    pub fn joints(&self) -> JointAngles {
+        JointAngles {
+            pan_rad: self.pointing.pan_rad + self.pan.state().angle_rad - self.pan.base_angle_rad(),
+            tilt_rad: self.pointing.tilt_rad + self.tilt.state().angle_rad
+                - self.tilt.base_angle_rad(),
+        }
+    }
+
+    /// The period's start: samples the gyro (call once per period, before
+    /// [`advance`](Self::advance)), reads the encoders and the true LOS error.
+    pub fn sample(&mut self) -> PlantSample {
+        let joints = self.joints();
+        self.joints_now = joints;
+        let coupling = base_coupling(&self.base_now, joints.pan_rad);
+        let (sin_t, cos_t) = joints.tilt_rad.sin_cos();
+        let cross_elevation_rad_s =
+            sin_t * coupling.pan_frame_x_rad_s + cos_t * self.pan.state().rate_rad_s;
+        let gyro_rad_s = [
+            self.pan.sample_gyro_sensing(cross_elevation_rad_s),
+            self.tilt.sample_gyro(),
+        ];
+        let error = LosError::of(
+            &line_of_sight(&payload_attitude(&self.attitude_now, joints)),
+            self.reference,
+        );
+        PlantSample {
+            gyro_rad_s,
+            joints,
+            los_error_rad: [error.cross_elevation_rad, -error.elevation_rad],
+        }
+    }
+
+    /// Applies `command_nm` ([pan, tilt], after each axis' delay) over the period whose base
+    /// rates are `base` (`sub_steps() + 1` samples from the period's start), at the joint
+    /// angles [`sample`](Self::sample) read. With `record`, each axis' period is written to its
+    /// trace (with what its gyro read).
+    pub fn advance(
+        &mut self,
+        command_nm: [f64; 2],
+        base: BaseRates<'_>,
+        record: Option<([&mut AxisTrace; 2], [f64; 2])>,
+    ) {
+        let sub = self.sub_steps();
+        // The pan bearing is dragged by yaw; the tilt bearing by the base's rate about the pan
+        // frame's y at the period's pan angle.
+        let (sin_p, cos_p) = self.joints_now.pan_rad.sin_cos();
+        for (j, b) in self.tilt_base.iter_mut().enumerate() {
+            *b = -sin_p * base.roll[j] + cos_p * base.pitch[j];
+        }
+        let axis_bases: [&[f64]; 2] = [&base.yaw[..=sub], &self.tilt_base];
+        let sims = [&mut self.pan, &mut self.tilt];
+        match record {
+            Some((traces, measured)) => {
+                for (i, (sim, t)) in sims.into_iter().zip(traces).enumerate() {
+                    t.advance(sim, measured[i], command_nm[i], axis_bases[i]);
+                }
+            }
+            None => {
+                for (i, sim) in sims.into_iter().enumerate() {
+                    sim.advance(command_nm[i], axis_bases[i]);
+                }
+            }
+        }
+        for j in 1..=sub {
+            self.attitude_now = self.attitude.push(base.at(j));
+        }
+        self.base_now = base.at(sub);
+    }
+}
+
+/// The simulated tracker of both axes (pan: cross-elevation, tilt: depression), when the
+/// pointing loop has one.
+pub fn tracker_cameras(
+    pointing_loop: Option<&PointingLoopConfig>,
+    loop_rate_hz: f64,
+    seed: u64,
+) -> Option<[TrackerCamera; 2]> {
+    let t = pointing_loop?.tracker?;
+    Some(
+        GimbalAxis::ALL
+            .map(|a| TrackerCamera::new(&t, loop_rate_hz, seed, streams::tracker_noise(a))),
+    )
+}
+
 /// Simulate both axes (`loops`: pan, tilt) pointed at `pointing` on a base turning at `base`.
 /// The gyro noise of each axis uses `seed` with `gyro_streams[axis]`.
 pub fn simulate_gimbal(
@@ -93,17 +257,20 @@ pub fn simulate_gimbal(
     if n == 0 {
         return Err(SimError::TooShort(0));
     }
-    let w0 = base.at(0);
-    let c0 = base_coupling(&w0, pointing.pan_rad);
-    let mut pan = AxisSim::new(loops[0], timing, c0.pan_axis_rad_s, seed, gyro_streams[0])?;
-    let mut tilt = AxisSim::new(loops[1], timing, c0.tilt_axis_rad_s, seed, gyro_streams[1])?;
-    let sub = pan.sub_steps();
+    let mut plant = GimbalPlant::new(loops, pointing, timing, base.at(0), seed, gyro_streams)?;
+    let sub = plant.sub_steps();
     if n < sub + 1 {
         return Err(SimError::TooShort(n));
     }
     let periods = (n - 1) / sub;
-    let mut controllers = loops
-        .map(|l| DiscreteRateController::new(l.controller, timing.loop_rate_hz, l.torque_limit_nm));
+    let mut controller = GimbalController::new(
+        loops,
+        timing.loop_rate_hz,
+        Geometry::ThreeD { pointing },
+        pointing_loop,
+        seed,
+    );
+    let mut cameras = tracker_cameras(pointing_loop, timing.loop_rate_hz, seed);
     let mut trace = GimbalTrace {
         pan: AxisTrace::with_capacity(timing.loop_rate_hz, periods),
         tilt: AxisTrace::with_capacity(timing.loop_rate_hz, periods),
@@ -111,109 +278,41 @@ pub fn simulate_gimbal(
         los_depression_rad: Vec::with_capacity(periods),
         joints: Vec::with_capacity(periods),
     };
-    let commanded = AzEl::of(&line_of_sight(&payload_attitude(
-        &UnitQuaternion::identity(),
-        pointing,
-    )));
-    // The pointing loop: the INS's attitude error about each body axis, each gimbal axis' loop.
-    let mut outer = pointing_loop.map(|p| {
-        (
-            BodyAxis::ALL
-                .map(|b| InsError::new(&p.ins, timing.loop_rate_hz, seed, streams::ins_error(b))),
-            GimbalAxis::ALL.map(|a| {
-                AxisPointing::new(p, timing.loop_rate_hz, seed, streams::tracker_noise(a))
-            }),
-        )
-    });
-    let mut friction_ff = loops.map(|l| {
-        l.remedies
-            .friction_compensation
-            .map(|m| FrictionCompensator::new(m, timing.loop_rate_hz))
-    });
-    trace.pan.pointing_loop = outer.is_some();
-    trace.tilt.pointing_loop = outer.is_some();
-    let mut attitude = UnitQuaternion::identity();
-    let mut tilt_base = vec![0.0; sub + 1];
-    let dt_plant = 1.0 / timing.plant_rate_hz;
+    trace.pan.pointing_loop = controller.has_pointing_loop();
+    trace.tilt.pointing_loop = controller.has_pointing_loop();
     for k in 0..periods {
         let i0 = k * sub;
-        let joints = JointAngles {
-            pan_rad: pointing.pan_rad + pan.state().angle_rad - pan.base_angle_rad(),
-            tilt_rad: pointing.tilt_rad + tilt.state().angle_rad - tilt.base_angle_rad(),
+        let s = plant.sample();
+        trace.los_cross_elevation_rad.push(s.los_error_rad[0]);
+        trace.los_depression_rad.push(s.los_error_rad[1]);
+        trace.joints.push(s.joints);
+        let frames: [Vec<TrackerFrame>; 2] = match cameras.as_mut() {
+            Some([pan, tilt]) => [
+                pan.at(k as u64, s.los_error_rad[0]),
+                tilt.at(k as u64, s.los_error_rad[1]),
+            ],
+            None => Default::default(),
         };
-        let coupling = base_coupling(&base.at(i0), joints.pan_rad);
-        let (sin_t, cos_t) = joints.tilt_rad.sin_cos();
-        // The payload gyro: cross-elevation over cos θ for pan, elevation for tilt.
-        let cross_elevation_rad_s =
-            sin_t * coupling.pan_frame_x_rad_s + cos_t * pan.state().rate_rad_s;
-        let measured = [
-            secant_pan_rate(
-                pan.sample_gyro_sensing(cross_elevation_rad_s),
-                joints.tilt_rad,
-            ),
-            tilt.sample_gyro(),
-        ];
-        let error = LosError::of(
-            &line_of_sight(&payload_attitude(&attitude, joints)),
-            commanded,
+        let joints_rad = [s.joints.pan_rad, s.joints.tilt_rad];
+        let command = controller.command(&PeriodInput {
+            k: k as u64,
+            gyro_rad_s: s.gyro_rad_s,
+            joints_rad,
+            attitude: BaseAttitude::ThreeD(plant.attitude()),
+            frames: [&frames[0], &frames[1]],
+            rate_target_rad_s: [0.0; 2],
+            ramp: 1.0,
+        });
+        let span = BaseRates {
+            roll: &base.roll[i0..=i0 + sub],
+            pitch: &base.pitch[i0..=i0 + sub],
+            yaw: &base.yaw[i0..=i0 + sub],
+        };
+        plant.advance(
+            command,
+            span,
+            Some(([&mut trace.pan, &mut trace.tilt], s.gyro_rad_s)),
         );
-        trace
-            .los_cross_elevation_rad
-            .push(error.cross_elevation_rad);
-        trace.los_depression_rad.push(-error.elevation_rad);
-        trace.joints.push(joints);
-        // The rate each loop follows: zero, or the pointing loop's command from the boresight
-        // on the INS attitude (cross-elevation over cos θ, in the pan loop's secant units).
-        let setpoints = match outer.as_mut() {
-            None => [0.0; 2],
-            Some((ins, axes)) => {
-                let k = k as u64;
-                let ins_error = Vector3::new(ins[0].at(k), ins[1].at(k), ins[2].at(k));
-                let on_ins = attitude * UnitQuaternion::from_scaled_axis(ins_error);
-                let estimate = LosError::of(
-                    &line_of_sight(&payload_attitude(&on_ins, joints)),
-                    commanded,
-                );
-                let cross_elevation = axes[0].rate_command(
-                    k,
-                    estimate.cross_elevation_rad,
-                    error.cross_elevation_rad,
-                );
-                let depression =
-                    axes[1].rate_command(k, -estimate.elevation_rad, -error.elevation_rad);
-                [
-                    secant_pan_rate(cross_elevation, joints.tilt_rad),
-                    depression,
-                ]
-            }
-        };
-
-        let (sin_p, cos_p) = joints.pan_rad.sin_cos();
-        for (j, b) in tilt_base.iter_mut().enumerate() {
-            *b = -sin_p * base.roll[i0 + j] + cos_p * base.pitch[i0 + j];
-        }
-        let axis_bases: [&[f64]; 2] = [&base.yaw[i0..=i0 + sub], &tilt_base];
-        let sims = [&mut pan, &mut tilt];
-        let traces = [&mut trace.pan, &mut trace.tilt];
-        for (i, (sim, t)) in sims.into_iter().zip(traces).enumerate() {
-            let (b, m) = (axis_bases[i], measured[i]);
-            let joint = [joints.pan_rad, joints.tilt_rad][i];
-            let command = with_feedforward(
-                controllers[i].update(setpoints[i] - m),
-                friction_ff[i].as_mut(),
-                joint,
-                loops[i].torque_limit_nm,
-            );
-            t.advance(sim, m, command, b);
-        }
-        // The base's attitude over the period: its mean body rate (the trapezoid of the plant
-        // samples, as the axes integrate their base angles), one rotation per period.
-        let mut mean = Vector3::zeros();
-        for j in 0..sub {
-            mean += 0.5 * (base.at(i0 + j) + base.at(i0 + j + 1));
-        }
-        attitude = integrate_body_rate(&attitude, &(mean / sub as f64), sub as f64 * dt_plant);
-        attitude.renormalize_fast();
     }
     Ok(trace)
 }

@@ -110,6 +110,15 @@ impl AzEl {
     }
 }
 
+/// Where the LOS of a gimbal at `joints` on a level base facing the world's x points: the
+/// direction a run starts from (and the pointing loop's default command).
+pub fn level_los(joints: JointAngles) -> AzEl {
+    AzEl::of(&line_of_sight(&payload_attitude(
+        &UnitQuaternion::identity(),
+        joints,
+    )))
+}
+
 /// How far the LOS is from where it should point, rad, as seen in the image: `cross_elevation`
 /// to the left of the commanded LOS (the pan sense), `elevation` above it; and the difference in
 /// world azimuth, which grows as `1 / cos(elevation)` toward the zenith.
@@ -177,9 +186,13 @@ impl AttitudeIntegrator {
 
     /// The attitude at the sample whose body rate is `rate_body` (the first sample: `initial`).
     pub fn push(&mut self, rate_body: Vector3<f64>) -> UnitQuaternion<f64> {
+        self.push_after(rate_body, self.dt_s)
+    }
+
+    /// [`push`](Self::push) of a sample `dt_s` after the last (a stream on its own clock).
+    pub fn push_after(&mut self, rate_body: Vector3<f64>, dt_s: f64) -> UnitQuaternion<f64> {
         if let Some(last) = self.last_rate {
-            self.attitude =
-                integrate_body_rate(&self.attitude, &(0.5 * (last + rate_body)), self.dt_s);
+            self.attitude = integrate_body_rate(&self.attitude, &(0.5 * (last + rate_body)), dt_s);
             self.attitude.renormalize_fast();
         }
         self.last_rate = Some(rate_body);

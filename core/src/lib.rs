@@ -59,6 +59,7 @@ pub mod bands;
 pub mod combine;
 pub mod controller;
 pub mod gimbal_config;
+pub mod gimbal_controller;
 pub mod gimbal_sim;
 pub mod identify;
 pub mod kinematics;

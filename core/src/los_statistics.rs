@@ -73,6 +73,16 @@ impl LosStatistics {
             drift_rad: rms(&drift),
         })
     }
+
+    /// The LOS figure a run reports, rad: the whole pointing error when a pointing loop holds
+    /// the LOS at zero, else the jitter (a rate loop alone holds no angle).
+    pub fn reported_rms_rad(&self, pointing_loop: bool) -> f64 {
+        if pointing_loop {
+            self.rms_total_rad
+        } else {
+            self.rms_rad
+        }
+    }
 }
 
 /// Second-order Butterworth high-pass (bilinear transform with pre-warping), zero initial state.

@@ -99,51 +99,115 @@ impl InsError {
     }
 }
 
-/// The tracker's correction of one axis' estimate: each frame measures the true error (plus
-/// noise), arrives `latency` later, and is compared with the estimate of its exposure time; the
-/// difference, low-passed at `correction_hz`, is added to the estimate.
+/// One tracker frame of one axis: the LOS error it measured (with its noise) in the image
+/// exposed at control period `exposure_k`, rad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerFrame {
+    pub exposure_k: u64,
+    pub measured_rad: f64,
+}
+
+/// The video tracker of one axis, as a simulator runs it (it needs the true LOS error): a frame
+/// every `1 / rate_hz`, measured with white noise, delivered `latency_s` after its exposure.
 #[derive(Debug, Clone)]
-struct TrackerCorrection {
+pub struct TrackerCamera {
     rng: ChaCha8Rng,
-    model: TrackerModel,
+    noise_rad: f64,
     periods_per_frame: u64,
     latency_periods: u64,
-    /// Frames in flight: (period due, measured error − estimate at exposure).
-    in_flight: VecDeque<(u64, f64)>,
+    /// Frames in flight: (period due, frame).
+    in_flight: VecDeque<(u64, TrackerFrame)>,
+}
+
+impl TrackerCamera {
+    pub fn new(model: &TrackerModel, loop_rate_hz: f64, seed: u64, stream: u64) -> Self {
+        TrackerCamera {
+            rng: crate::streams::rng(seed, stream),
+            noise_rad: model.noise_rad,
+            periods_per_frame: periods_per_frame(model, loop_rate_hz),
+            latency_periods: (model.latency_s * loop_rate_hz).round() as u64,
+            in_flight: VecDeque::new(),
+        }
+    }
+
+    /// Period `k` (call once per period, in order), whose true LOS error is `true_error_rad`:
+    /// exposes a frame when one is due, and returns the frames delivered at `k`.
+    pub fn at(&mut self, k: u64, true_error_rad: f64) -> Vec<TrackerFrame> {
+        if k.is_multiple_of(self.periods_per_frame) {
+            let measured_rad = true_error_rad + self.noise_rad * standard_normal(&mut self.rng);
+            let frame = TrackerFrame {
+                exposure_k: k,
+                measured_rad,
+            };
+            self.in_flight.push_back((k + self.latency_periods, frame));
+        }
+        let mut delivered = Vec::new();
+        while let Some(&(due, frame)) = self.in_flight.front() {
+            if due > k {
+                break;
+            }
+            self.in_flight.pop_front();
+            delivered.push(frame);
+        }
+        delivered
+    }
+}
+
+fn periods_per_frame(model: &TrackerModel, loop_rate_hz: f64) -> u64 {
+    (loop_rate_hz / model.rate_hz).round().max(1.0) as u64
+}
+
+/// How many periods of estimates the correction keeps to compare late frames with: frames
+/// delivered later than this after their exposure are dropped.
+const ESTIMATE_HISTORY_S: f64 = 1.0;
+
+/// The tracker's correction of one axis' estimate: each frame's measured error is compared
+/// with the estimate of its exposure period; the difference, low-passed at `correction_hz`
+/// (once per frame), is added to the estimate.
+#[derive(Debug, Clone)]
+struct TrackerCorrection {
+    /// The estimates of the last periods: (period, estimate).
+    estimates: VecDeque<(u64, f64)>,
+    history: usize,
     /// The frame-to-frame low-pass coefficient of the correction.
     alpha: f64,
     correction_rad: f64,
 }
 
 impl TrackerCorrection {
-    fn new(model: TrackerModel, loop_rate_hz: f64, seed: u64, stream: u64) -> Self {
-        let rng = crate::streams::rng(seed, stream);
+    fn new(model: TrackerModel, loop_rate_hz: f64) -> Self {
         let frame_s = 1.0 / model.rate_hz;
         TrackerCorrection {
-            rng,
-            model,
-            periods_per_frame: (loop_rate_hz * frame_s).round().max(1.0) as u64,
-            latency_periods: (model.latency_s * loop_rate_hz).round() as u64,
-            in_flight: VecDeque::new(),
+            estimates: VecDeque::new(),
+            history: (ESTIMATE_HISTORY_S * loop_rate_hz).ceil() as usize + 1,
             alpha: 1.0 - (-std::f64::consts::TAU * model.correction_hz * frame_s).exp(),
             correction_rad: 0.0,
         }
     }
 
-    fn update(&mut self, k: u64, true_error_rad: f64, estimate_rad: f64) -> f64 {
-        if k.is_multiple_of(self.periods_per_frame) {
-            let measured = true_error_rad + self.model.noise_rad * standard_normal(&mut self.rng);
-            self.in_flight
-                .push_back((k + self.latency_periods, measured - estimate_rad));
+    /// The correction at period `k`, whose estimate is `estimate_rad`, after the frames that
+    /// arrived for it; frames whose exposure is no longer (or not yet) known are skipped and
+    /// counted in the second value.
+    fn update(&mut self, k: u64, estimate_rad: f64, frames: &[TrackerFrame]) -> (f64, usize) {
+        if self.estimates.len() == self.history {
+            self.estimates.pop_front();
         }
-        while let Some(&(due, innovation)) = self.in_flight.front() {
-            if due > k {
-                break;
-            }
-            self.in_flight.pop_front();
-            self.correction_rad += self.alpha * (innovation - self.correction_rad);
+        self.estimates.push_back((k, estimate_rad));
+        let mut skipped = 0;
+        for f in frames {
+            let first = self.estimates.front().map_or(0, |e| e.0);
+            let Some(&(_, at_exposure)) = f
+                .exposure_k
+                .checked_sub(first)
+                .and_then(|i| self.estimates.get(i as usize))
+            else {
+                skipped += 1;
+                continue;
+            };
+            self.correction_rad +=
+                self.alpha * ((f.measured_rad - at_exposure) - self.correction_rad);
         }
-        self.correction_rad
+        (self.correction_rad, skipped)
     }
 }
 
@@ -152,28 +216,31 @@ impl TrackerCorrection {
 pub struct AxisPointing {
     gain_per_s: f64,
     tracker: Option<TrackerCorrection>,
+    /// Tracker frames skipped for an exposure outside the estimates kept.
+    pub frames_skipped: u64,
 }
 
 impl AxisPointing {
-    pub fn new(
-        config: &PointingLoopConfig,
-        loop_rate_hz: f64,
-        seed: u64,
-        tracker_stream: u64,
-    ) -> Self {
+    pub fn new(config: &PointingLoopConfig, loop_rate_hz: f64) -> Self {
         AxisPointing {
             gain_per_s: std::f64::consts::TAU * config.bandwidth_hz,
             tracker: config
                 .tracker
-                .map(|t| TrackerCorrection::new(t, loop_rate_hz, seed, tracker_stream)),
+                .map(|t| TrackerCorrection::new(t, loop_rate_hz)),
+            frames_skipped: 0,
         }
     }
 
-    /// The rate command at period `k`, rad/s in the axis' LOS sense, from the INS-based
-    /// estimate of the LOS error and (for the tracker's camera) the true one, rad.
-    pub fn rate_command(&mut self, k: u64, estimate_rad: f64, true_error_rad: f64) -> f64 {
+    /// The rate command at period `k` (once per period, in order), rad/s in the axis' LOS
+    /// sense, from the INS-based estimate of the LOS error, rad, and the tracker frames
+    /// delivered for this period.
+    pub fn rate_command(&mut self, k: u64, estimate_rad: f64, frames: &[TrackerFrame]) -> f64 {
         let corrected = match self.tracker.as_mut() {
-            Some(t) => estimate_rad + t.update(k, true_error_rad, estimate_rad),
+            Some(t) => {
+                let (correction, skipped) = t.update(k, estimate_rad, frames);
+                self.frames_skipped += skipped as u64;
+                estimate_rad + correction
+            }
             None => estimate_rad,
         };
         -self.gain_per_s * corrected

@@ -11,11 +11,11 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::RateController;
+use crate::gimbal_controller::{AxisController, per_axis_estimate};
 use crate::los_statistics::{LosStatistics, SettleTooLong};
 use crate::plant::{AxisPlant, AxisState, FixedStep};
-use crate::pointing::{AxisPointing, InsError, PointingLoopConfig};
-use crate::rate_loop::DiscreteRateController;
-use crate::remedies::{AxisRemedies, FrictionCompensator};
+use crate::pointing::{AxisPointing, InsError, PointingLoopConfig, TrackerCamera};
+use crate::remedies::AxisRemedies;
 use crate::stats::{peak_abs, rms};
 use crate::synth::unit_interval;
 
@@ -87,9 +87,12 @@ pub struct AxisTrace {
     pub friction_nm: Vec<f64>,
     /// Base (drone) rate at the sample, rad/s.
     pub base_rate_rad_s: Vec<f64>,
-    /// Base (drone) angle at the sample, from 0 at t = 0, rad: the joint angle is `los_rad`
-    /// minus this ([`AxisSim::base_angle_rad`]).
+    /// Base (drone) angle at the sample, from 0 at t = 0, rad ([`AxisSim::base_angle_rad`]):
+    /// the angle the base dragged the axis' bearing through.
     pub base_angle_rad: Vec<f64>,
+    /// What the axis' encoder read at the sample, rad: `los_rad − base_angle_rad` in the
+    /// per-axis model (from the pointing at t = 0), the absolute joint angle in 3-D.
+    pub joint_rad: Vec<f64>,
     /// Whether the bearing was stuck at the end of the period.
     pub stuck: Vec<bool>,
     /// Whether a pointing loop held the LOS at zero ([`crate::pointing`]): then the summary's
@@ -269,16 +272,22 @@ impl AxisSim {
         }
         self.last_torque_nm = torque;
         self.last_friction_nm = friction;
-        self.base_angle_rad += base_rad_s
-            .windows(2)
-            .map(|w| 0.5 * (w[0] + w[1]))
-            .sum::<f64>()
-            / self.plant_rate_hz;
+        let dt = 1.0 / self.plant_rate_hz;
+        for w in base_rad_s.windows(2) {
+            self.base_angle_rad += trapezoid_step(w[0], w[1], dt);
+        }
         if let Some(&last) = base_rad_s.last() {
             self.base_rate_rad_s = last;
         }
         torque
     }
+}
+
+/// The angle turned between two rate samples `dt_s` apart, rad: the one trapezoid step of every
+/// base angle (the plant's, and a controller node's INS integration of the same samples, which
+/// must give the same bits).
+pub fn trapezoid_step(rate0_rad_s: f64, rate1_rad_s: f64, dt_s: f64) -> f64 {
+    0.5 * (rate0_rad_s + rate1_rad_s) * dt_s
 }
 
 /// Simulate one axis driven by `base_rate_rad_s`, sampled at the plant rate from t = 0. The
@@ -291,20 +300,6 @@ pub fn simulate_axis(
     stream: u64,
 ) -> Result<AxisTrace, SimError> {
     simulate_axis_pointed(axis, base_rate_rad_s, timing, seed, stream, None)
-}
-
-/// The loop's command plus the friction feedforward for the joint angle the encoder reads,
-/// within the torque limit (the command alone is already within it).
-pub(crate) fn with_feedforward(
-    command_nm: f64,
-    friction: Option<&mut FrictionCompensator>,
-    joint_rad: f64,
-    torque_limit_nm: f64,
-) -> f64 {
-    match friction {
-        Some(f) => (command_nm + f.torque_nm(joint_rad)).clamp(-torque_limit_nm, torque_limit_nm),
-        None => command_nm,
-    }
 }
 
 /// The pointing loop of a per-axis run: its config, and the random streams of the INS error
@@ -334,36 +329,36 @@ pub fn simulate_axis_pointed(
         return Err(SimError::TooShort(base_rate_rad_s.len()));
     }
     let periods = (base_rate_rad_s.len() - 1) / sub;
-    let mut controller =
-        DiscreteRateController::new(axis.controller, timing.loop_rate_hz, axis.torque_limit_nm);
+    let mut controller = AxisController::new(axis, timing.loop_rate_hz);
     let mut outer = pointing.map(|p| {
         (
             InsError::new(&p.config.ins, timing.loop_rate_hz, seed, p.ins_stream),
-            AxisPointing::new(p.config, timing.loop_rate_hz, seed, p.tracker_stream),
+            AxisPointing::new(p.config, timing.loop_rate_hz),
+            p.config
+                .tracker
+                .map(|t| TrackerCamera::new(&t, timing.loop_rate_hz, seed, p.tracker_stream)),
         )
     });
-    let mut friction_ff = axis
-        .remedies
-        .friction_compensation
-        .map(|m| FrictionCompensator::new(m, timing.loop_rate_hz));
     let mut trace = AxisTrace::with_capacity(timing.loop_rate_hz, periods);
     trace.pointing_loop = outer.is_some();
     for k in 0..periods {
         let measured = sim.sample_gyro();
         let state = sim.state();
+        // What the encoder reads (the one subtraction the plant node publishes).
+        let joint_rad = state.angle_rad - sim.base_angle_rad();
         let setpoint = match outer.as_mut() {
-            Some((ins, loop_)) => {
+            Some((ins, loop_, camera)) => {
                 let k = k as u64;
-                loop_.rate_command(k, state.angle_rad + ins.at(k), state.angle_rad)
+                let frames = camera
+                    .as_mut()
+                    .map(|c| c.at(k, state.angle_rad))
+                    .unwrap_or_default();
+                let estimate = per_axis_estimate(joint_rad, sim.base_angle_rad(), ins.at(k), 0.0);
+                loop_.rate_command(k, estimate, &frames)
             }
             None => 0.0,
         };
-        let command = with_feedforward(
-            controller.update(setpoint - measured),
-            friction_ff.as_mut(),
-            state.angle_rad - sim.base_angle_rad(),
-            axis.torque_limit_nm,
-        );
+        let command = controller.command(setpoint - measured, joint_rad);
         trace.advance(
             &mut sim,
             measured,
@@ -391,6 +386,7 @@ impl AxisTrace {
         self.gyro_rad_s.push(measured);
         self.base_rate_rad_s.push(base_rad_s[0]);
         self.base_angle_rad.push(sim.base_angle_rad());
+        self.joint_rad.push(state.angle_rad - sim.base_angle_rad());
         self.command_nm.push(command_nm);
         let torque = sim.advance(command_nm, base_rad_s);
         self.torque_nm.push(torque);
@@ -410,6 +406,7 @@ impl AxisTrace {
             friction_nm: series(),
             base_rate_rad_s: series(),
             base_angle_rad: series(),
+            joint_rad: series(),
             stuck: Vec::with_capacity(periods),
             pointing_loop: false,
         }
@@ -430,11 +427,7 @@ impl AxisTrace {
         let first = los.first_sample;
         let stuck = self.stuck[first..].iter().filter(|s| **s).count();
         Ok(AxisSummary {
-            los_rms_urad: if self.pointing_loop {
-                los.rms_total_rad
-            } else {
-                los.rms_rad
-            } * 1e6,
+            los_rms_urad: los.reported_rms_rad(self.pointing_loop) * 1e6,
             los_jitter_urad: los.rms_rad * 1e6,
             los_drift_urad: los.drift_rad * 1e6,
             los_peak_urad: los.peak_rad * 1e6,

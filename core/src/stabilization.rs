@@ -104,19 +104,15 @@ pub fn run_with_body_rates(
         .iter()
         .map(|&axis| {
             // The axis' trace in the LOS's terms: `los_rad` the 3-D LOS error in the axis'
-            // sense, `base_angle_rad` what keeps `joint = los − base_angle` true (the joint
-            // states a recording of the run shows are then the encoders').
+            // sense, `joint_rad` the absolute encoder angle.
             let mut trace = run.axis(axis).clone();
             trace.los_rad = run.los_error_rad(axis).to_vec();
-            trace.base_angle_rad = trace
-                .los_rad
+            trace.joint_rad = run
+                .joints
                 .iter()
-                .zip(&run.joints)
-                .map(|(los, j)| {
-                    los - match axis {
-                        GimbalAxis::Pan => j.pan_rad,
-                        GimbalAxis::Tilt => j.tilt_rad,
-                    }
+                .map(|j| match axis {
+                    GimbalAxis::Pan => j.pan_rad,
+                    GimbalAxis::Tilt => j.tilt_rad,
                 })
                 .collect();
             axis_run(config, axis, trace)

@@ -33,6 +33,10 @@ const KNOWN: &[(&str, &str)] = &[
         include_str!("../definitions/geometry_msgs/msg/Vector3.msg"),
     ),
     (
+        "geometry_msgs/Vector3Stamped",
+        include_str!("../definitions/geometry_msgs/msg/Vector3Stamped.msg"),
+    ),
+    (
         "sensor_msgs/Imu",
         include_str!("../definitions/sensor_msgs/msg/Imu.msg"),
     ),

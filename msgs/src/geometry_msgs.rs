@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::std_msgs::Header;
+
 /// `geometry_msgs/msg/Vector3`. In an Imu message: rad/s or m/s^2 about/along body x, y, z.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Vector3 {
@@ -45,4 +47,21 @@ impl Default for Quaternion {
             w: 1.0,
         }
     }
+}
+
+/// `geometry_msgs/msg/Vector3Stamped`: a vector in `header.frame_id` at `header.stamp`. The suite
+/// sends angles in it: a tracker's LOS error (rad, about the payload's axes: z pan, y tilt) and
+/// a commanded LOS (a direction in the world frame).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3Stamped {
+    pub header: Header,
+    pub vector: Vector3,
+}
+
+impl Vector3Stamped {
+    pub const TYPE_NAME: &'static str = "geometry_msgs/msg/Vector3Stamped";
+    pub const MSG_DEFINITION: &'static str =
+        include_str!("../definitions/geometry_msgs/msg/Vector3Stamped.msg");
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a";
 }

@@ -34,22 +34,3 @@ pub fn load_from_args(node_name: &str) -> Result<LoadedConfig, String> {
         _ => load(""),
     }
 }
-
-/// The loop nodes (`gimbal_plant`, `stabilization_controller`) run each axis' rate loop on its
-/// own base axis; a config with the 3-D `kinematics`, a `pointing_loop` or `remedies` (`eots
-/// simulate` runs them) is refused rather than run as something it does not say.
-pub fn per_axis_model(loaded: &LoadedConfig) -> Result<(), String> {
-    let c = &loaded.config;
-    let remedies = c.pan.remedies != Default::default() || c.tilt.remedies != Default::default();
-    let unsupported = match (&c.kinematics, &c.pointing_loop, remedies) {
-        (None, None, false) => return Ok(()),
-        (Some(_), _, _) => "`kinematics` (both axes in 3-D)",
-        (None, Some(_), _) => "a `pointing_loop`",
-        (None, None, true) => "`remedies`",
-    };
-    Err(format!(
-        "{}: has {unsupported}: the node suite runs the per-axis rate loops so far; `eots \
-         simulate` runs this config",
-        loaded.name
-    ))
-}

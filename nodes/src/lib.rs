@@ -7,6 +7,7 @@
 
 pub mod config;
 pub mod contract;
+pub mod controller_inputs;
 pub mod input_guard;
 pub mod params;
 pub mod plant;

@@ -5,31 +5,36 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
+use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
+use eots_core::gimbal_sim::{BaseRates, GimbalPlant, tracker_cameras};
+use eots_core::pointing::TrackerCamera;
 use eots_core::series::BodyAxis;
+use eots_core::simulate::{AxisSim, SimError};
+use eots_core::streams;
 use eots_msgs::sensor_msgs::Imu;
 use eots_msgs::std_msgs::Float64MultiArray;
+use nalgebra::Vector3;
 
-use crate::contract::axes;
+use crate::contract::axes::{self, GimbalState};
 use crate::contract::reports::{Outage, Stream};
 
-/// Disturbance samples at the plant rate, by index, for both gimbal axes.
+/// Disturbance samples at the plant rate, by index: the drone's body rate [roll, pitch, yaw],
+/// rad/s.
 #[derive(Debug, Clone)]
 pub struct BaseBuffer {
     /// Index of `values.front()`.
     first: u64,
-    values: VecDeque<[f64; 2]>,
+    values: VecDeque<[f64; 3]>,
     rate_hz: f64,
-    drivers: [BodyAxis; 2],
 }
 
 impl BaseBuffer {
-    /// An empty buffer of samples at `rate_hz`, pan and tilt driven by the body axes `drivers`.
-    pub fn new(rate_hz: f64, drivers: [BodyAxis; 2]) -> Self {
+    /// An empty buffer of samples at `rate_hz`.
+    pub fn new(rate_hz: f64) -> Self {
         BaseBuffer {
             first: 0,
             values: VecDeque::new(),
             rate_hz,
-            drivers,
         }
     }
 
@@ -37,8 +42,8 @@ impl BaseBuffer {
         self.values.is_empty()
     }
 
-    /// The first sample held, [pan, tilt] rad/s.
-    pub fn front(&self) -> Option<[f64; 2]> {
+    /// The first sample held, [roll, pitch, yaw] rad/s.
+    pub fn front(&self) -> Option<[f64; 3]> {
         self.values.front().copied()
     }
 
@@ -51,7 +56,7 @@ impl BaseBuffer {
 
     /// Takes the next sample; refuses NaN, a stamp off the grid, and any gap or jump.
     pub fn push(&mut self, imu: &Imu) -> Result<(), String> {
-        let v = axes::base_rates(imu, self.drivers);
+        let v = axes::body_rates(imu);
         if !v.iter().all(|x| x.is_finite()) {
             return Err("disturbance sample with NaN/Inf refused".into());
         }
@@ -72,14 +77,14 @@ impl BaseBuffer {
         Ok(())
     }
 
-    /// Samples `from..=to` of one axis, if all are here.
-    pub fn span(&self, axis: usize, from: u64, to: u64) -> Option<Vec<f64>> {
+    /// Samples `from..=to`, if all are here.
+    pub fn span(&self, from: u64, to: u64) -> Option<Vec<[f64; 3]>> {
         if from < self.first || to >= self.first + self.values.len() as u64 {
             return None;
         }
         Some(
             (from..=to)
-                .map(|n| self.values[(n - self.first) as usize][axis])
+                .map(|n| self.values[(n - self.first) as usize])
                 .collect(),
         )
     }
@@ -88,6 +93,148 @@ impl BaseBuffer {
         while self.first < n && !self.values.is_empty() {
             self.values.pop_front();
             self.first += 1;
+        }
+    }
+}
+
+/// The simulated gimbal the plant node runs: each axis on its own base axis, or both in 3-D
+/// (the config's `kinematics`); with the tracker camera when the pointing loop has one.
+#[derive(Debug, Clone)]
+pub struct SimulatedGimbal {
+    model: Model,
+    cameras: Option<[TrackerCamera; 2]>,
+}
+
+#[derive(Debug, Clone)]
+enum Model {
+    PerAxis {
+        axes: [AxisSim; 2],
+        drivers: [BodyAxis; 2],
+    },
+    ThreeD(Box<GimbalPlant>),
+}
+
+/// What the simulated gimbal gives at a period's start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodOutputs {
+    /// The payload gyro, [pan, tilt] rad/s (3-D: pan is the cross-elevation axis).
+    pub gyro_rad_s: [f64; 2],
+    pub state: GimbalState,
+    /// Tracker frames delivered now: (exposure period, [pan, tilt] measured LOS error, rad).
+    pub tracker_frames: Vec<(u64, [f64; 2])>,
+}
+
+impl SimulatedGimbal {
+    /// The gimbal of `cfg` at rest on a base turning at `first_body_rad_s`; `delay_samples`
+    /// overrides the config's computation delay (real time: the transport is the delay).
+    pub fn new(
+        cfg: &GimbalConfig,
+        first_body_rad_s: [f64; 3],
+        delay_samples: Option<u32>,
+    ) -> Result<Self, SimError> {
+        let loops = GimbalAxis::ALL.map(|a| {
+            let mut l = cfg.axis_loop(a);
+            if let Some(d) = delay_samples {
+                l.delay_samples = d;
+            }
+            l
+        });
+        let seed = cfg.simulation.seed;
+        let streams = GimbalAxis::ALL.map(streams::gyro_noise);
+        let model = match &cfg.kinematics {
+            None => {
+                let drivers = [cfg.pan.base_axis, cfg.tilt.base_axis];
+                let [pan, tilt] = [0, 1].map(|i| {
+                    AxisSim::new(
+                        &loops[i],
+                        &cfg.timing(),
+                        first_body_rad_s[drivers[i].index()],
+                        seed,
+                        streams[i],
+                    )
+                });
+                Model::PerAxis {
+                    axes: [pan?, tilt?],
+                    drivers,
+                }
+            }
+            Some(k) => Model::ThreeD(Box::new(GimbalPlant::new(
+                [&loops[0], &loops[1]],
+                k.joints(),
+                &cfg.timing(),
+                Vector3::from(first_body_rad_s),
+                seed,
+                streams,
+            )?)),
+        };
+        Ok(SimulatedGimbal {
+            model,
+            cameras: tracker_cameras(cfg.pointing_loop.as_ref(), cfg.loop_rate_hz, seed),
+        })
+    }
+
+    /// Plant steps per control period.
+    pub fn sub_steps(&self) -> usize {
+        match &self.model {
+            Model::PerAxis { axes, .. } => axes[0].sub_steps(),
+            Model::ThreeD(p) => p.sub_steps(),
+        }
+    }
+
+    /// Period `k`'s start (once per period, in order): samples the gyro, reads the state, and
+    /// delivers the tracker frames due.
+    pub fn start_period(&mut self, k: u64) -> PeriodOutputs {
+        let (gyro_rad_s, state) = match &mut self.model {
+            Model::PerAxis { axes, .. } => {
+                let gyro = [axes[0].sample_gyro(), axes[1].sample_gyro()];
+                (gyro, GimbalState::of_sims(axes))
+            }
+            Model::ThreeD(p) => {
+                let s = p.sample();
+                (s.gyro_rad_s, GimbalState::of_plant(p, &s))
+            }
+        };
+        let tracker_frames = match self.cameras.as_mut() {
+            None => Vec::new(),
+            Some([pan, tilt]) => {
+                let p = pan.at(k, state.los_rad[0]);
+                let t = tilt.at(k, state.los_rad[1]);
+                p.iter()
+                    .zip(&t)
+                    .map(|(p, t)| (p.exposure_k, [p.measured_rad, t.measured_rad]))
+                    .collect()
+            }
+        };
+        PeriodOutputs {
+            gyro_rad_s,
+            state,
+            tracker_frames,
+        }
+    }
+
+    /// Applies `command_nm` ([pan, tilt]) over the period whose body rates are `body`
+    /// (`sub_steps() + 1` samples from its start, [roll, pitch, yaw] rad/s).
+    pub fn advance(&mut self, command_nm: [f64; 2], body: &[[f64; 3]]) {
+        match &mut self.model {
+            Model::PerAxis { axes, drivers } => {
+                for (i, sim) in axes.iter_mut().enumerate() {
+                    let span: Vec<f64> = body.iter().map(|b| b[drivers[i].index()]).collect();
+                    sim.advance(command_nm[i], &span);
+                }
+            }
+            Model::ThreeD(p) => {
+                let [roll, pitch, yaw] =
+                    [0, 1, 2].map(|j| body.iter().map(|b| b[j]).collect::<Vec<_>>());
+                p.advance(
+                    command_nm,
+                    BaseRates {
+                        roll: &roll,
+                        pitch: &pitch,
+                        yaw: &yaw,
+                    },
+                    None,
+                );
+            }
         }
     }
 }
@@ -256,15 +403,17 @@ mod tests {
 
     #[test]
     fn the_base_buffer_takes_samples_on_the_plant_grid_in_order() {
-        let mut b = BaseBuffer::new(10_000.0, [BodyAxis::Yaw, BodyAxis::Pitch]);
+        let mut b = BaseBuffer::new(10_000.0);
         let imu =
-            |n: i64, z: f64| Imu::angular_rate_only(header(n * 100_000, "base_link"), [0.0, -z, z]);
+            |n: i64, z: f64| Imu::angular_rate_only(header(n * 100_000, "base_link"), [0.5, -z, z]);
         for n in 0..4 {
             b.push(&imu(n, n as f64)).unwrap();
         }
-        assert_eq!(b.span(0, 1, 3), Some(vec![1.0, 2.0, 3.0]));
-        assert_eq!(b.span(1, 1, 3), Some(vec![-1.0, -2.0, -3.0]));
-        assert_eq!(b.span(0, 2, 4), None);
+        assert_eq!(
+            b.span(1, 3),
+            Some(vec![[0.5, -1.0, 1.0], [0.5, -2.0, 2.0], [0.5, -3.0, 3.0]])
+        );
+        assert_eq!(b.span(2, 4), None);
         assert!(b.push(&imu(5, 0.0)).unwrap_err().contains("gap"));
         let mut off_grid = imu(4, 0.0);
         off_grid.header.stamp = Time::from_nanos(450_000).unwrap();
@@ -272,7 +421,7 @@ mod tests {
         assert!(b.push(&imu(4, f64::NAN)).unwrap_err().contains("NaN"));
         b.drop_before(2);
         assert_eq!(b.first, 2);
-        assert_eq!(b.span(0, 2, 3), Some(vec![2.0, 3.0]));
+        assert_eq!(b.span(2, 3).map(|v| v.len()), Some(2));
     }
 
     #[test]

@@ -171,7 +171,53 @@ def _probe_main(argv):
     return 0
 
 
+def build_mutant_types(venv):
+    """Builds the mutant package (MUTATIONS applied to a copy of msgs/) with the script into
+    `venv`, cached under target/eots-msgs-py/mutant; returns the install base, or the error."""
+    src = ROOT / "target" / "eots-msgs-py" / "mutant" / "src"
+    (src / "msg").mkdir(parents=True, exist_ok=True)
+    for name in ("package.xml", "CMakeLists.txt"):
+        _write_if_changed(src / name, (ROOT / "msgs" / name).read_text())
+    for msg in sorted((ROOT / "msgs" / "msg").glob("*.msg")):
+        text = msg.read_text()
+        if msg.name in MUTATIONS:
+            text = _swap_fields(text, *MUTATIONS[msg.name])
+        _write_if_changed(src / "msg" / msg.name, text)
+    try:
+        r = subprocess.run([sys.executable, SCRIPT, "--venv", venv, "--install-base",
+                            MUTANT_INSTALL, "--package-dir", src],
+                           capture_output=True, text=True, timeout=900)
+    except subprocess.TimeoutExpired:
+        return "building the mutant types took more than 900 s"
+    if r.returncode != 0:
+        return f"building the mutant types failed ({r.returncode}):\n{r.stderr[-4000:]}"
+    return MUTANT_INSTALL
+
+
+def _write_if_changed(path, text):
+    if not path.is_file() or path.read_text() != text:
+        path.write_text(text)
+
+
+def _swap_fields(text, a, b):
+    """Swap the declaration lines of fields a and b of a .msg text."""
+    lines = text.splitlines(keepends=True)
+    idx = {}
+    for i, line in enumerate(lines):
+        parts = line.split("#", 1)[0].split()
+        if len(parts) >= 2 and parts[1] in (a, b):
+            idx[parts[1]] = i
+    assert set(idx) == {a, b}, f"fields {a}, {b} not both declared in:\n{text}"
+    lines[idx[a]], lines[idx[b]] = lines[idx[b]], lines[idx[a]]
+    return "".join(lines)
+
+
 if __name__ == "__main__":
+    if sys.argv[1:] == ["--build-mutant"]:
+        # tests/run, beside the cargo build: the fixture then finds it cached.
+        built = build_mutant_types(sys.prefix)
+        print(built)
+        sys.exit(0 if isinstance(built, pathlib.Path) else 1)
     sys.exit(_probe_main(sys.argv[1:]))
 
 
@@ -227,43 +273,9 @@ def python_types():
 @pytest.fixture(scope="module")
 def mutant_types(python_types):
     """The mutant package (MUTATIONS applied to a copy of msgs/), built by the same script into
-    the same venv; cached like the real one. Returns the install base, or the build's error."""
-    src = ROOT / "target" / "eots-msgs-py" / "mutant" / "src"
-    (src / "msg").mkdir(parents=True, exist_ok=True)
-    for name in ("package.xml", "CMakeLists.txt"):
-        _write_if_changed(src / name, (ROOT / "msgs" / name).read_text())
-    for msg in sorted((ROOT / "msgs" / "msg").glob("*.msg")):
-        text = msg.read_text()
-        if msg.name in MUTATIONS:
-            text = _swap_fields(text, *MUTATIONS[msg.name])
-        _write_if_changed(src / "msg" / msg.name, text)
-    try:
-        r = subprocess.run([sys.executable, SCRIPT, "--venv", sys.prefix, "--install-base",
-                            MUTANT_INSTALL, "--package-dir", src],
-                           capture_output=True, text=True, timeout=900)
-    except subprocess.TimeoutExpired:
-        return "building the mutant types took more than 900 s"
-    if r.returncode != 0:
-        return f"building the mutant types failed ({r.returncode}):\n{r.stderr[-4000:]}"
-    return MUTANT_INSTALL
-
-
-def _write_if_changed(path, text):
-    if not path.is_file() or path.read_text() != text:
-        path.write_text(text)
-
-
-def _swap_fields(text, a, b):
-    """Swap the declaration lines of fields a and b of a .msg text."""
-    lines = text.splitlines(keepends=True)
-    idx = {}
-    for i, line in enumerate(lines):
-        parts = line.split("#", 1)[0].split()
-        if len(parts) >= 2 and parts[1] in (a, b):
-            idx[parts[1]] = i
-    assert set(idx) == {a, b}, f"fields {a}, {b} not both declared in:\n{text}"
-    lines[idx[a]], lines[idx[b]] = lines[idx[b]], lines[idx[a]]
-    return "".join(lines)
+    the same venv; cached like the real one (tests/run builds it beside the cargo build). Returns
+    the install base, or the build's error."""
+    return build_mutant_types(sys.prefix)
 
 
 def _pins(path):

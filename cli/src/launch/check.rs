@@ -27,8 +27,6 @@ pub(super) fn check(
     let gimbal = (!gimbal_config.is_empty()).then_some(Path::new(gimbal_config));
     let loaded = eots_io::load_gimbal_config(gimbal)
         .map_err(|e| anyhow::anyhow!("{name}: gimbal_config: {e}"))?;
-    eots_nodes::config::per_axis_model(&loaded)
-        .map_err(|e| anyhow::anyhow!("{name}: gimbal_config: {e}"))?;
     let run_dir = PathBuf::from(RUN_DIR_PLACEHOLDER);
     let bag = match record.and_then(|r| r.bag_dir.as_ref()) {
         None => run_dir.join("run.mcap"),

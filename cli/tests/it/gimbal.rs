@@ -422,8 +422,7 @@ fn path(p: &std::path::Path) -> String {
 /// `kinematics` in the config: both axes in 3-D on the drone's roll, pitch and yaw. Pointed 45°
 /// aside and 30° down, the roll swings the LOS sideways: the pan jitter and torque grow several
 /// times over the per-axis model's, the tilt's stays near it; at zero angles without roll the
-/// 3-D run is the per-axis one (core's gimbal_sim tests). The nodes refuse such a config in
-/// one line rather than run it per axis.
+/// 3-D run is the per-axis one (core's gimbal_sim tests).
 #[test]
 fn a_gimbal_pointed_aside_and_down_feels_the_roll() {
     let root = workspace_root();
@@ -496,31 +495,6 @@ fn a_gimbal_pointed_aside_and_down_feels_the_roll() {
             "joint {i}: {mean}, {worst}"
         );
     }
-
-    // The node suite runs the per-axis model: a launch of this config is refused up front.
-    let launch = dir.join("pointed_launch.yaml");
-    let text = std::fs::read_to_string(root.join("launch_configs/paper_launch.yaml"))
-        .unwrap()
-        .replace(
-            "gimbal_config: paper.yaml",
-            &format!(
-                "gimbal_config: {}",
-                path(&root.join("launch_configs/paper_pointed.yaml"))
-            ),
-        );
-    std::fs::write(&launch, text).unwrap();
-    let nodes = dir.join("nodes");
-    common::write_fake_nodes(&nodes);
-    assert_refused(
-        &[
-            "launch",
-            "--check",
-            &path(&launch),
-            "--node-dir",
-            &path(&nodes),
-        ],
-        &["paper_pointed", "kinematics", "eots simulate"],
-    );
 }
 
 /// A `pointing_loop` section closes an angle loop around the rate loops (encoders on the INS):

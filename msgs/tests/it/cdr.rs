@@ -219,6 +219,7 @@ fn every_type_has_a_complete_schema() {
     check::<Header>();
     check::<Vector3>();
     check::<Quaternion>();
+    check::<eots_msgs::geometry_msgs::Vector3Stamped>();
     check::<Imu>();
     check::<Float64MultiArray>();
     check::<MultiArrayLayout>();

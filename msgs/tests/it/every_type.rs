@@ -5,7 +5,7 @@ use std::collections::HashSet;
 
 use eots_msgs::builtin_interfaces::Time;
 use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
-use eots_msgs::geometry_msgs::{Quaternion, Vector3};
+use eots_msgs::geometry_msgs::{Quaternion, Vector3, Vector3Stamped};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
@@ -22,6 +22,7 @@ macro_rules! for_every_type {
         $check::<MultiArrayDimension>();
         $check::<Vector3>();
         $check::<Quaternion>();
+        $check::<Vector3Stamped>();
         $check::<Imu>();
         $check::<JointState>();
         $check::<Clock>();
@@ -106,6 +107,15 @@ impl Sample for Quaternion {
             y: -0.2,
             z: 0.3,
             w: 0.927,
+        }
+    }
+}
+
+impl Sample for Vector3Stamped {
+    fn sample() -> Self {
+        Vector3Stamped {
+            header: header(),
+            vector: Vector3::sample(),
         }
     }
 }
@@ -639,6 +649,7 @@ fn type_names_and_hashes_are_unique() {
         MultiArrayDimension,
         Vector3,
         Quaternion,
+        Vector3Stamped,
         Imu,
         JointState,
         Clock,
@@ -648,7 +659,7 @@ fn type_names_and_hashes_are_unique() {
         LosStatistics,
         PsdFrame
     );
-    assert_eq!(count, 15);
+    assert_eq!(count, 16);
 }
 
 #[test]

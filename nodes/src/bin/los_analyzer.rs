@@ -310,6 +310,7 @@ fn run() -> Result<(), NodeError> {
             break;
         }
     }
+    let pointing_loop = cfg.pointing_loop.is_some();
     let summary = AnalyzerSummary {
         source: if from_gyro {
             "gyro".into()
@@ -319,6 +320,7 @@ fn run() -> Result<(), NodeError> {
         loop_rate_hz: rate_hz,
         settle_s: node.param_f64("settle_s"),
         jitter_highpass_hz: node.param_f64("jitter_highpass_hz"),
+        pointing_loop,
         duration_s: series[0].len() as f64 / rate_hz,
         gaps,
         command_gaps,
@@ -339,7 +341,9 @@ fn run() -> Result<(), NodeError> {
                     name.to_string(),
                     AxisLosSummary {
                         samples: s.len(),
-                        los_rms_urad: st.rms_rad * 1e6,
+                        los_rms_urad: st.reported_rms_rad(pointing_loop) * 1e6,
+                        los_jitter_urad: st.rms_rad * 1e6,
+                        los_drift_urad: st.drift_rad * 1e6,
                         los_peak_urad: st.peak_rad * 1e6,
                         los_rms_wideband_urad: st.rms_wideband_rad * 1e6,
                         los_mean_urad: st.mean_rad * 1e6,

@@ -22,6 +22,7 @@ use eots_io::{
 };
 use eots_msgs::RosMessage;
 use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
+use eots_msgs::geometry_msgs::Vector3Stamped;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
@@ -336,6 +337,9 @@ fn run() -> Result<(), NodeError> {
                 recorder_for::<Float64MultiArray>(&mut node, &mut waiter, &rec)?
             }
             LosError::TYPE_NAME => recorder_for::<LosError>(&mut node, &mut waiter, &rec)?,
+            Vector3Stamped::TYPE_NAME => {
+                recorder_for::<Vector3Stamped>(&mut node, &mut waiter, &rec)?
+            }
             LosStatistics::TYPE_NAME => {
                 recorder_for::<LosStatistics>(&mut node, &mut waiter, &rec)?
             }

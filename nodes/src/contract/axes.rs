@@ -4,9 +4,12 @@
 //! the gimbal config names (pan ← yaw, tilt ← pitch in the paper). Every node and
 //! `eots simulate --out` build and read these messages here, so their bags agree.
 
+use eots_core::gimbal_config::GimbalAxis;
+use eots_core::gimbal_sim::{GimbalPlant, PlantSample};
 use eots_core::series::BodyAxis;
 use eots_core::simulate::{AxisSim, AxisTrace};
 use eots_msgs::eots_msgs::LosError;
+use eots_msgs::geometry_msgs::{Vector3, Vector3Stamped};
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Header;
 
@@ -24,6 +27,12 @@ pub fn payload_rates(imu: &Imu) -> [f64; 2] {
     [w.z, w.y]
 }
 
+/// The body rate of a drone body-rate message, [roll, pitch, yaw] rad/s.
+pub fn body_rates(imu: &Imu) -> [f64; 3] {
+    let w = &imu.angular_velocity;
+    [w.x, w.y, w.z]
+}
+
 /// [pan, tilt] base rates of a drone body-rate message, rad/s: the body axes `drivers` (pan's,
 /// tilt's) of `disturbance/imu`.
 pub fn base_rates(imu: &Imu, drivers: [BodyAxis; 2]) -> [f64; 2] {
@@ -36,54 +45,60 @@ pub fn base_rates(imu: &Imu, drivers: [BodyAxis; 2]) -> [f64; 2] {
 /// `gimbal/los_error` carry.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GimbalState {
-    /// Inertial angle of the payload (the LOS error), rad.
+    /// The LOS error, rad: per axis the payload's inertial angle; in 3-D the LOS's angle from
+    /// where it pointed at t = 0, to the left and down.
     pub los_rad: [f64; 2],
-    /// Inertial rate of the payload, rad/s.
-    pub rate_rad_s: [f64; 2],
-    /// The base's own angle since t = 0 and its rate, rad and rad/s.
-    pub base_angle_rad: [f64; 2],
-    pub base_rate_rad_s: [f64; 2],
+    /// The encoders, rad (per axis: from the pointing at t = 0; in 3-D: absolute).
+    pub joint_rad: [f64; 2],
+    /// The joint rates, rad/s.
+    pub joint_rate_rad_s: [f64; 2],
     /// Motor torque over the period that ended at this instant, N·m.
     pub torque_nm: [f64; 2],
 }
 
 impl GimbalState {
-    /// The simulated axes now, before the coming period is advanced.
-    pub fn of_sims(sims: &[AxisSim]) -> Self {
+    /// The simulated gimbal now, before the coming period is advanced: per axis (`sims`), or
+    /// in 3-D (`plant`, its `sample` of the period).
+    pub fn of_sims(sims: &[AxisSim; 2]) -> Self {
         let each = |f: &dyn Fn(&AxisSim) -> f64| [f(&sims[0]), f(&sims[1])];
         GimbalState {
             los_rad: each(&|s| s.state().angle_rad),
-            rate_rad_s: each(&|s| s.state().rate_rad_s),
-            base_angle_rad: each(&|s| s.base_angle_rad()),
-            base_rate_rad_s: each(&|s| s.base_rate_rad_s()),
+            joint_rad: each(&|s| s.state().angle_rad - s.base_angle_rad()),
+            joint_rate_rad_s: each(&|s| s.state().rate_rad_s - s.base_rate_rad_s()),
             torque_nm: each(&|s| s.last_torque_and_friction_nm().0),
         }
     }
 
-    /// Period `k` of a simulated run ([pan, tilt] traces), as [`of_sims`](Self::of_sims) saw it
-    /// at that instant: the torque is that of period `k - 1` (0 at the start).
+    /// The 3-D gimbal `plant` at the period's start, which `sample` read.
+    pub fn of_plant(plant: &GimbalPlant, sample: &PlantSample) -> Self {
+        let axes = GimbalAxis::ALL.map(|a| plant.axis(a));
+        GimbalState {
+            los_rad: sample.los_error_rad,
+            joint_rad: [sample.joints.pan_rad, sample.joints.tilt_rad],
+            joint_rate_rad_s: axes.map(|s| s.state().rate_rad_s - s.base_rate_rad_s()),
+            torque_nm: axes.map(|s| s.last_torque_and_friction_nm().0),
+        }
+    }
+
+    /// Period `k` of a simulated run ([pan, tilt] traces), as the plant node saw it at that
+    /// instant: the torque is that of period `k - 1` (0 at the start).
     pub fn of_traces(traces: [&AxisTrace; 2], k: usize) -> Self {
         let each = |f: &dyn Fn(&AxisTrace) -> f64| [f(traces[0]), f(traces[1])];
         GimbalState {
             los_rad: each(&|t| t.los_rad[k]),
-            rate_rad_s: each(&|t| t.rate_rad_s[k]),
-            base_angle_rad: each(&|t| t.base_angle_rad[k]),
-            base_rate_rad_s: each(&|t| t.base_rate_rad_s[k]),
+            joint_rad: each(&|t| t.joint_rad[k]),
+            joint_rate_rad_s: each(&|t| t.rate_rad_s[k] - t.base_rate_rad_s[k]),
             torque_nm: each(&|t| if k == 0 { 0.0 } else { t.torque_nm[k - 1] }),
         }
     }
 
-    /// `gimbal/joint_states`: joint angle and rate relative to the base, effort applied.
+    /// `gimbal/joint_states`: joint angle and rate, effort applied.
     pub fn joint_state(&self, header: Header) -> JointState {
         JointState {
             header,
             name: JOINT_NAMES.map(String::from).to_vec(),
-            position: (0..2)
-                .map(|i| self.los_rad[i] - self.base_angle_rad[i])
-                .collect(),
-            velocity: (0..2)
-                .map(|i| self.rate_rad_s[i] - self.base_rate_rad_s[i])
-                .collect(),
+            position: self.joint_rad.to_vec(),
+            velocity: self.joint_rate_rad_s.to_vec(),
             effort: self.torque_nm.to_vec(),
         }
     }
@@ -96,6 +111,37 @@ impl GimbalState {
             tilt_rad: self.los_rad[1],
         }
     }
+}
+
+/// [pan, tilt] joint angles of a `gimbal/joint_states` message, rad, if it has both joints (by
+/// name, in any order).
+pub fn joint_positions(j: &JointState) -> Option<[f64; 2]> {
+    let at = |name: &str| {
+        j.name
+            .iter()
+            .position(|n| n == name)
+            .and_then(|i| j.position.get(i).copied())
+    };
+    Some([at(JOINT_NAMES[0])?, at(JOINT_NAMES[1])?])
+}
+
+/// A tracker frame on the wire (`tracker/los_error`): the LOS error measured in the image
+/// exposed at the header's stamp, rad, about the payload's axes as the gyro (z pan: to the
+/// left; y tilt: down).
+pub fn tracker_error(header: Header, pan_tilt_rad: [f64; 2]) -> Vector3Stamped {
+    Vector3Stamped {
+        header,
+        vector: Vector3 {
+            x: 0.0,
+            y: pan_tilt_rad[1],
+            z: pan_tilt_rad[0],
+        },
+    }
+}
+
+/// [pan, tilt] of a tracker frame, rad.
+pub fn tracker_angles(v: &Vector3Stamped) -> [f64; 2] {
+    [v.vector.z, v.vector.y]
 }
 
 #[cfg(test)]
@@ -120,20 +166,27 @@ mod tests {
     }
 
     #[test]
-    fn joints_are_relative_to_the_base() {
+    fn joint_states_and_tracker_frames_both_ways() {
         let s = GimbalState {
             los_rad: [1e-6, 2e-6],
-            rate_rad_s: [0.1, 0.2],
-            base_angle_rad: [0.5, -0.5],
-            base_rate_rad_s: [0.3, -0.1],
+            joint_rad: [0.5, -0.5],
+            joint_rate_rad_s: [0.1, 0.2],
             torque_nm: [0.01, -0.02],
         };
-        let j = s.joint_state(Header::default());
+        let mut j = s.joint_state(Header::default());
         assert_eq!(j.name, ["pan", "tilt"]);
-        assert_eq!(j.position, [1e-6 - 0.5, 2e-6 + 0.5]);
-        assert_eq!(j.velocity, [0.1 - 0.3, 0.2 + 0.1]);
+        assert_eq!(j.position, [0.5, -0.5]);
+        assert_eq!(j.velocity, [0.1, 0.2]);
         assert_eq!(j.effort, [0.01, -0.02]);
+        assert_eq!(joint_positions(&j), Some([0.5, -0.5]));
+        j.name.reverse();
+        assert_eq!(joint_positions(&j), Some([-0.5, 0.5]), "by name");
+        j.name[0] = "roll".into();
+        assert_eq!(joint_positions(&j), None);
         let l = s.los_error(Header::default());
         assert_eq!((l.pan_rad, l.tilt_rad), (1e-6, 2e-6));
+        let t = tracker_error(Header::default(), [3e-6, -4e-6]);
+        assert_eq!((t.vector.z, t.vector.y), (3e-6, -4e-6));
+        assert_eq!(tracker_angles(&t), [3e-6, -4e-6]);
     }
 }

@@ -180,6 +180,9 @@ pub struct AnalyzerSummary {
     pub loop_rate_hz: f64,
     pub settle_s: f64,
     pub jitter_highpass_hz: f64,
+    /// Whether the config's pointing loop held the LOS (then `los_rms_urad` is the whole
+    /// error).
+    pub pointing_loop: bool,
     pub duration_s: f64,
     pub gaps: u64,
     /// Real time: gaps in the controller's effort commands (the loop open).
@@ -197,8 +200,15 @@ pub const MAX_LISTED_GAPS: usize = 1000;
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct AxisLosSummary {
     pub samples: usize,
+    /// The whole pointing error with a pointing loop, else the jitter.
     #[serde(with = "nan_as_null")]
     pub los_rms_urad: f64,
+    /// Above the jitter high-pass corner.
+    #[serde(with = "nan_as_null")]
+    pub los_jitter_urad: f64,
+    /// Below it.
+    #[serde(with = "nan_as_null")]
+    pub los_drift_urad: f64,
     #[serde(with = "nan_as_null")]
     pub los_peak_urad: f64,
     #[serde(with = "nan_as_null")]

@@ -3,6 +3,7 @@
 //! `eots simulate --out` use ([`bag_qos`]: a profile as a bag records it).
 
 use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
+use eots_msgs::geometry_msgs::Vector3Stamped;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
@@ -24,6 +25,13 @@ pub const EFFORT: &str = "gimbal/effort_command";
 pub const RATE_COMMAND: &str = "gimbal/rate_command";
 /// True LOS error from the simulator (`eots_msgs/msg/LosError`).
 pub const LOS_ERROR: &str = "gimbal/los_error";
+/// A video tracker's LOS error (`geometry_msgs/msg/Vector3Stamped`, rad, stamped at the
+/// frame's exposure: z pan (to the left), y tilt (down)); the simulated plant publishes it when
+/// the config's pointing loop has a `tracker`, the pointing loop reads it.
+pub const TRACKER_ERROR: &str = "tracker/los_error";
+/// The LOS the pointing loop holds (`geometry_msgs/msg/Vector3Stamped`: a direction in the
+/// world frame, any length), as the `los_azimuth_rad` / `los_elevation_rad` parameters set it.
+pub const LOS_COMMAND: &str = "gimbal/los_command";
 /// Running LOS statistics per axis (`eots_msgs/msg/LosStatistics`).
 pub const LOS_STATISTICS: &str = "los/statistics";
 /// Running PSD of the LOS error per axis (`eots_msgs/msg/PsdFrame`).
@@ -47,7 +55,7 @@ pub struct SuiteTopic {
 
 /// Every topic the suite publishes: the one table the publishers and the recorder read, so a
 /// bag says what was offered even for a topic whose publisher it never saw.
-pub const SUITE: [SuiteTopic; 9] = [
+pub const SUITE: [SuiteTopic; 11] = [
     SuiteTopic {
         name: BASE_IMU,
         type_name: Imu::TYPE_NAME,
@@ -72,6 +80,16 @@ pub const SUITE: [SuiteTopic; 9] = [
         name: LOS_ERROR,
         type_name: LosError::TYPE_NAME,
         offered: loop_stream,
+    },
+    SuiteTopic {
+        name: TRACKER_ERROR,
+        type_name: Vector3Stamped::TYPE_NAME,
+        offered: loop_stream,
+    },
+    SuiteTopic {
+        name: LOS_COMMAND,
+        type_name: Vector3Stamped::TYPE_NAME,
+        offered: |_| reliable(),
     },
     SuiteTopic {
         name: LOS_STATISTICS,

@@ -86,9 +86,8 @@ fn a_reader_that_matches_late_gets_every_lockstep_period_from_the_first() {
     let t_ns = |k: usize| k as i64 * 1_000_000;
     let state = GimbalState {
         los_rad: [1e-6, -2e-6],
-        rate_rad_s: [0.0; 2],
-        base_angle_rad: [0.0; 2],
-        base_rate_rad_s: [0.0; 2],
+        joint_rad: [1e-6, -2e-6],
+        joint_rate_rad_s: [0.0; 2],
         torque_nm: [0.0; 2],
     };
     let mut writer = common::test_node("lockstep_writer", "88");

@@ -9,7 +9,6 @@ mod analyzer_gyro;
 mod controller_guard;
 mod identification;
 mod lockstep_late_reader;
-mod per_axis_only;
 mod recorder_crash;
 mod relay_px4;
 mod replay;

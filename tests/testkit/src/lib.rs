@@ -73,13 +73,18 @@ pub fn shared_file(test_name: &str, relative: &str) -> Option<PathBuf> {
     shared_data(test_name).map(|d| d.join(relative))
 }
 
-/// A fresh scratch directory under the workspace `target/`, removed and re-created per call.
 /// `launch_configs/paper.yaml` as text with its profile path made absolute: the base of a
 /// test's config variant written anywhere (a section added or a value replaced).
 pub fn paper_config_text() -> String {
+    config_text("paper.yaml")
+}
+
+/// `launch_configs/<file>` with its (relative) profile path made absolute, for a copy
+/// elsewhere.
+pub fn config_text(file: &str) -> String {
     let root = workspace_root();
-    std::fs::read_to_string(root.join("launch_configs/paper.yaml"))
-        .expect("launch_configs/paper.yaml")
+    std::fs::read_to_string(root.join("launch_configs").join(file))
+        .unwrap_or_else(|e| panic!("launch_configs/{file}: {e}"))
         .replace(
             "profile: profiles/paper.yaml",
             &format!(
@@ -89,6 +94,7 @@ pub fn paper_config_text() -> String {
         )
 }
 
+/// A fresh scratch directory under the workspace `target/`, removed and re-created per call.
 pub fn scratch_dir(name: &str) -> PathBuf {
     let dir = workspace_root().join("target/test-scratch").join(name);
     let _ = std::fs::remove_dir_all(&dir);

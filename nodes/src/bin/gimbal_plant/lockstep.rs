@@ -30,7 +30,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     let (periods, limits) = (*periods, *limits);
     let timeout = Duration::from_secs_f64(node.param_f64("lockstep_timeout_s"));
     let sub = (cfg.plant_rate_hz / cfg.loop_rate_hz).round() as u64;
-    let mut base = BaseBuffer::new(cfg.plant_rate_hz, [cfg.pan.base_axis, cfg.tilt.base_axis]);
+    let mut base = BaseBuffer::new(cfg.plant_rate_hz);
     let drain_base = |base: &mut BaseBuffer, node: &eots_nodes::runtime::RosNode| {
         while let Ok(Some((imu, _))) = base_sub.take() {
             base.push(&imu).map_err(|e| {
@@ -57,7 +57,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
         drain_base(&mut base, node)?;
     }
     let first = base.front().unwrap_or_default();
-    let mut sims = crate::axes(cfg, first, None)?;
+    let mut gimbal = crate::gimbal(cfg, first, None)?;
     let mut last_command = [0.0f64; 2];
     let mut refused = 0u64;
     let started = Instant::now();
@@ -72,8 +72,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
             clock: Time::from_nanos(t_ns).unwrap_or_default(),
         };
         let _ = out.clock.publish(clock);
-        let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
-        out.publish(t_ns, gyro, &sims);
+        out.publish(t_ns, &gimbal.start_period(k));
         // This period's command, then the disturbance over the period.
         let wait_from = Instant::now();
         let mut last_clock = wait_from;
@@ -111,13 +110,13 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
         };
         last_command = command;
         let n0 = k * sub;
-        let spans = loop {
+        let span = loop {
             if at_rest {
-                break [vec![0.0; sub as usize + 1], vec![0.0; sub as usize + 1]];
+                break vec![[0.0; 3]; sub as usize + 1];
             }
             drain_base(&mut base, node)?;
-            if let (Some(a), Some(b)) = (base.span(0, n0, n0 + sub), base.span(1, n0, n0 + sub)) {
-                break [a, b];
+            if let Some(span) = base.span(n0, n0 + sub) {
+                break span;
             }
             if !node.running() {
                 return Ok(());
@@ -130,9 +129,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
             }
             waiter.wait(Duration::from_millis(20));
         };
-        for (sim, (span, c)) in sims.iter_mut().zip(spans.iter().zip(command)) {
-            sim.advance(c, span);
-        }
+        gimbal.advance(command, &span);
         base.drop_before(n0 + sub);
         k += 1;
     }

@@ -1,9 +1,11 @@
 //! The simulated pan/tilt gimbal (paper §2.4): stick-slip plant per axis dragged by the drone's
-//! rate, motor torque from `gimbal/effort_command`, payload gyro out. Being a simulator it also
-//! publishes the true LOS error.
+//! rate (each axis on its base axis, or both in 3-D with the config's `kinematics`), motor
+//! torque from `gimbal/effort_command`, payload gyro and encoders out. Being a simulator it
+//! also publishes the true LOS error, and a video tracker's frames when the config's pointing
+//! loop has a tracker.
 //!
-//! Two drivers over the same plant (`eots_core::simulate::AxisSim`, and the DDS-free
-//! bookkeeping in `eots_nodes::plant`): [`realtime`] paces the loop by the wall clock, as a
+//! Two drivers over the same plant (`eots_nodes::plant::SimulatedGimbal` over the simulation's
+//! own axes, and the DDS-free bookkeeping in `eots_nodes::plant`): [`realtime`] paces the loop by the wall clock, as a
 //! gimbal on hardware; [`lockstep`] publishes `/clock` and advances one control period only when
 //! the controller's command for that period and the disturbance samples it spans have arrived:
 //! deterministic, faster than real time, and bit for bit the in-process `eots simulate` of the
@@ -14,18 +16,18 @@ mod realtime;
 
 use std::sync::Arc;
 
-use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
-use eots_core::simulate::AxisSim;
-use eots_core::streams;
+use eots_core::gimbal_config::GimbalConfig;
 use eots_msgs::eots_msgs::LosError;
+use eots_msgs::geometry_msgs::Vector3Stamped;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::config;
-use eots_nodes::contract::axes::{GimbalState, payload_gyro};
+use eots_nodes::contract::axes::{payload_gyro, tracker_error};
 use eots_nodes::contract::topics;
 use eots_nodes::input_guard;
 use eots_nodes::params::{self, ParamSpec};
+use eots_nodes::plant::{PeriodOutputs, SimulatedGimbal};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
 use eots_nodes::sim_time::header;
 use eots_nodes::wait::Waiter;
@@ -89,18 +91,31 @@ struct Outputs {
     gyro: Publisher<Imu>,
     joints: Publisher<JointState>,
     los: Publisher<LosError>,
+    tracker: Publisher<Vector3Stamped>,
     frame: String,
+    loop_rate_hz: f64,
 }
 
 impl Outputs {
-    /// The period starting at `t_ns`: the gyro samples, and the axes as they are now.
-    fn publish(&self, t_ns: i64, gyro: [f64; 2], sims: &[AxisSim]) {
+    /// The period starting at `t_ns`: the tracker frames delivered now, then the encoders
+    /// and the LOS, then the gyro sample the controller answers (in lockstep it waits for the
+    /// others of its period, whatever order they arrive in).
+    fn publish(&self, t_ns: i64, period: &PeriodOutputs) {
+        for (exposure_k, angles) in &period.tracker_frames {
+            let exposed_ns = (*exposure_k as f64 * 1e9 / self.loop_rate_hz).round() as i64;
+            let _ = self
+                .tracker
+                .publish(tracker_error(header(exposed_ns, &self.frame), *angles));
+        }
+        let _ = self
+            .joints
+            .publish(period.state.joint_state(header(t_ns, "")));
+        let _ = self
+            .los
+            .publish(period.state.los_error(header(t_ns, &self.frame)));
         let _ = self
             .gyro
-            .publish(payload_gyro(header(t_ns, &self.frame), gyro));
-        let now = GimbalState::of_sims(sims);
-        let _ = self.joints.publish(now.joint_state(header(t_ns, "")));
-        let _ = self.los.publish(now.los_error(header(t_ns, &self.frame)));
+            .publish(payload_gyro(header(t_ns, &self.frame), period.gyro_rad_s));
     }
 }
 
@@ -118,28 +133,18 @@ struct Plant {
     out: Outputs,
 }
 
-/// Both axes at rest on a base turning at `initial_base_rad_s`; `delay_samples` overrides the
-/// config's computation delay (real time: the transport is the delay).
-fn axes(
+/// The simulated gimbal at rest on a base turning at `initial_body_rad_s`; `delay_samples`
+/// overrides the config's computation delay (real time: the transport is the delay).
+fn gimbal(
     cfg: &GimbalConfig,
-    initial_base_rad_s: [f64; 2],
+    initial_body_rad_s: [f64; 3],
     delay_samples: Option<u32>,
-) -> Result<Vec<AxisSim>, NodeError> {
-    let mut sims = Vec::new();
-    for (i, &axis) in GimbalAxis::ALL.iter().enumerate() {
-        let mut l = cfg.axis_loop(axis);
-        if let Some(d) = delay_samples {
-            l.delay_samples = d;
-        }
-        sims.push(AxisSim::new(
-            &l,
-            &cfg.timing(),
-            initial_base_rad_s[i],
-            cfg.simulation.seed,
-            streams::gyro_noise(axis),
-        )?);
-    }
-    Ok(sims)
+) -> Result<SimulatedGimbal, NodeError> {
+    Ok(SimulatedGimbal::new(
+        cfg,
+        initial_body_rad_s,
+        delay_samples,
+    )?)
 }
 
 fn main() {
@@ -148,7 +153,6 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     let loaded = config::load_from_args(NAME).map_err(NodeError)?;
-    config::per_axis_model(&loaded).map_err(NodeError)?;
     let cfg: GimbalConfig = loaded.config.clone();
     let mut node = RosNode::start(NAME, &specs(), Arc::new(|_, _| Ok(())))?;
     let lockstep = node.param_bool("lockstep");
@@ -171,15 +175,25 @@ fn run() -> Result<(), NodeError> {
         gyro: node.publisher::<Imu>(topics::GYRO, qos(topics::GYRO))?,
         joints: node.publisher::<JointState>(topics::JOINT_STATES, qos(topics::JOINT_STATES))?,
         los: node.publisher::<LosError>(topics::LOS_ERROR, qos(topics::LOS_ERROR))?,
+        tracker: node
+            .publisher::<Vector3Stamped>(topics::TRACKER_ERROR, qos(topics::TRACKER_ERROR))?,
         frame: node.param_string("payload_frame_id"),
+        loop_rate_hz: cfg.loop_rate_hz,
     };
     let mut waiter = Waiter::new()?;
     waiter.watch(&mut effort_sub)?;
     waiter.watch(&mut base_sub)?;
     node.info(&format!(
-        "{}: {} mode, loop {} Hz, plant {} Hz, {}",
+        "{}: {} mode, {}, loop {} Hz, plant {} Hz, {}",
         loaded.name,
         if lockstep { "lockstep" } else { "real-time" },
+        match &cfg.kinematics {
+            None => "each axis on its base axis".to_string(),
+            Some(k) => format!(
+                "3-D, pointed pan {} rad, tilt {} rad",
+                k.pan_rad, k.tilt_rad
+            ),
+        },
         cfg.loop_rate_hz,
         cfg.plant_rate_hz,
         if periods > 0 {

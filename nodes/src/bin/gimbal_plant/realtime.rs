@@ -76,12 +76,11 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     let (periods, limits) = (*periods, *limits);
     // The transport is the delay on real time: the command read at a period's start was computed
     // from the previous period's gyro.
-    let mut sims = crate::axes(cfg, [0.0; 2], Some(0))?;
-    let drivers = [cfg.pan.base_axis, cfg.tilt.base_axis];
-    let sub = sims[0].sub_steps();
+    let mut gimbal = crate::gimbal(cfg, [0.0; 3], Some(0))?;
+    let sub = gimbal.sub_steps();
     let period = Duration::from_secs_f64(1.0 / cfg.loop_rate_hz);
-    let mut base_prev = [0.0f64; 2];
-    let mut base_latest = [0.0f64; 2];
+    let mut base_prev = [0.0f64; 3];
+    let mut base_latest = [0.0f64; 3];
     let mut inbox = CommandInbox::default();
     let mut stats = RealtimeStats::default();
     let stats_writer = BackgroundStats::new(node.name())?;
@@ -97,7 +96,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
             if at_rest {
                 continue;
             }
-            let v = axes::base_rates(&imu, drivers);
+            let v = axes::body_rates(&imu);
             let stamp = imu.header.stamp.to_nanos();
             if !matches!(
                 guard.admit(node, Stream::Disturbance.describe(), stamp, &v),
@@ -140,7 +139,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                 "base rate taken as zero",
             )
         {
-            base_latest = [0.0; 2];
+            base_latest = [0.0; 3];
         }
         // An outage is written down at once, a plant killed later must not take it along, and
         // by another thread: the loop must not wait for the disk.
@@ -157,16 +156,16 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
             }
         }
         let t_ns = wall_ns();
-        let gyro = [sims[0].sample_gyro(), sims[1].sample_gyro()];
-        out.publish(t_ns, gyro, &sims);
+        out.publish(t_ns, &gimbal.start_period(k));
         inbox.sent.push_back(Instant::now());
-        for (i, sim) in sims.iter_mut().enumerate() {
-            // The base rate ramps from the last period's value to the newest sample.
-            let span: Vec<f64> = (0..=sub)
-                .map(|j| base_prev[i] + (base_latest[i] - base_prev[i]) * j as f64 / sub as f64)
-                .collect();
-            sim.advance(applied[i], &span);
-        }
+        // The base rate ramps from the last period's value to the newest sample.
+        let span: Vec<[f64; 3]> = (0..=sub)
+            .map(|j| {
+                [0, 1, 2]
+                    .map(|i| base_prev[i] + (base_latest[i] - base_prev[i]) * j as f64 / sub as f64)
+            })
+            .collect();
+        gimbal.advance(applied, &span);
         base_prev = base_latest;
         k += 1;
         next += period;

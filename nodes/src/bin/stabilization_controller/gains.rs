@@ -73,6 +73,11 @@ pub(crate) const NUMERIC_GAINS: [(&str, &str, bool, Section, Get, Set); 6] = [
 ];
 
 pub(crate) fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
+    // Where the gimbal points at t = 0 (the pointing loop's default command).
+    let commanded = match &cfg.kinematics {
+        None => eots_core::kinematics::AzEl::default(),
+        Some(k) => eots_core::kinematics::level_los(k.joints()),
+    };
     let mut v = vec![
         params::string(
             "config_file",
@@ -127,6 +132,20 @@ pub(crate) fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
         ),
         // Read for every sample: a change applies at once.
         input_guard::max_jump_param().live(),
+        params::double(
+            "los_azimuth_rad",
+            commanded.azimuth_rad,
+            "pointing loop: the LOS to hold, azimuth from the world's x toward y, rad (per-axis model: the pan LOS angle; default: where the gimbal points at t = 0)",
+        )
+        .range(-std::f64::consts::PI, std::f64::consts::PI)
+        .live(),
+        params::double(
+            "los_elevation_rad",
+            commanded.elevation_rad,
+            "pointing loop: the LOS to hold, elevation above the horizon, rad (per-axis model: minus the tilt LOS angle)",
+        )
+        .range(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)
+        .live(),
     ];
     for axis in GimbalAxis::ALL {
         let a = cfg.axis(axis);

@@ -8,17 +8,22 @@
 //! time), never on history a publisher keeps for late joiners, and ramps its input from zero over
 //! `start_ramp_s`: a gimbal that drifted while the loop was open is caught gently, not slewed.
 
+use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use eots_core::gimbal_config::GimbalAxis;
-use eots_core::rate_loop::DiscreteRateController;
-use eots_msgs::sensor_msgs::Imu;
+use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
+use eots_core::gimbal_controller::{BaseAttitude, Geometry, GimbalController, PeriodInput};
+use eots_core::kinematics::AzEl;
+use eots_core::pointing::TrackerFrame;
+use eots_msgs::geometry_msgs::Vector3Stamped;
+use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::config;
 use eots_nodes::contract::axes;
 use eots_nodes::contract::reports::{ControllerStats, WallGap};
 use eots_nodes::contract::topics;
+use eots_nodes::controller_inputs::{AttitudeAt, Needs, PeriodInputs};
 use eots_nodes::input_guard::{StampGuard, Verdict};
 use eots_nodes::params::{self};
 use eots_nodes::runtime::{BackgroundStats, NodeError, RosNode, run_node, write_stats};
@@ -40,9 +45,70 @@ fn main() {
     run_node(NAME, run)
 }
 
+/// The controller of `cfg`: per axis, or in 3-D with the config's `kinematics`.
+fn gimbal_controller(cfg: &GimbalConfig) -> GimbalController {
+    let loops = GimbalAxis::ALL.map(|a| cfg.axis_loop(a));
+    let geometry = match &cfg.kinematics {
+        None => Geometry::PerAxis {
+            base_axes: [cfg.pan.base_axis, cfg.tilt.base_axis],
+        },
+        Some(k) => Geometry::ThreeD {
+            pointing: k.joints(),
+        },
+    };
+    GimbalController::new(
+        [&loops[0], &loops[1]],
+        cfg.loop_rate_hz,
+        geometry,
+        cfg.pointing_loop.as_ref(),
+        cfg.simulation.seed,
+    )
+}
+
+/// The tracker frames of one period as the pointing loop takes them: exposure in control
+/// periods since the controller's first (`first_ns`), per axis. A frame exposed before it
+/// started is passed with an exposure the loop does not know, and skipped there.
+fn tracker_frames(
+    frames: &[(i64, [f64; 2])],
+    first_ns: i64,
+    loop_rate_hz: f64,
+) -> [Vec<TrackerFrame>; 2] {
+    [0, 1].map(|i| {
+        frames
+            .iter()
+            .map(|&(exposed_ns, angles)| TrackerFrame {
+                exposure_k: if exposed_ns < first_ns {
+                    u64::MAX
+                } else {
+                    ((exposed_ns - first_ns) as f64 * loop_rate_hz / 1e9).round() as u64
+                },
+                measured_rad: angles[i],
+            })
+            .collect()
+    })
+}
+
+/// The commanded LOS of a `gimbal/los_command` message: a direction in the world frame.
+fn los_of_command(c: &Vector3Stamped) -> Result<AzEl, String> {
+    let v = nalgebra::Vector3::new(c.vector.x, c.vector.y, c.vector.z);
+    if !v.iter().all(|x| x.is_finite()) || v.norm() < 1e-9 {
+        return Err(format!(
+            "{:?} is not a direction (finite, not zero)",
+            [v.x, v.y, v.z]
+        ));
+    }
+    Ok(AzEl::of(&nalgebra::Unit::new_normalize(v)))
+}
+
+fn show_los(los: AzEl) -> String {
+    format!(
+        "azimuth {:.6} rad, elevation {:.6} rad",
+        los.azimuth_rad, los.elevation_rad
+    )
+}
+
 fn run() -> Result<(), NodeError> {
     let loaded = config::load_from_args(NAME).map_err(NodeError)?;
-    config::per_axis_model(&loaded).map_err(NodeError)?;
     // The command line's gains are taken together (a new shape and its gain may only be stable
     // as a pair), then every loop they touched must be stable.
     let mut start = loaded.config.clone();
@@ -69,16 +135,30 @@ fn run() -> Result<(), NodeError> {
         .lock()
         .map_err(|_| NodeError("internal lock".into()))?
         .clone();
-    let mut loops: Vec<DiscreteRateController> = GimbalAxis::ALL
-        .iter()
-        .map(|&a| {
-            DiscreteRateController::new(
-                cfg0.axis(a).controller,
-                cfg0.loop_rate_hz,
-                cfg0.axis(a).actuator.torque_limit_nm,
-            )
-        })
-        .collect();
+    let mut controller = gimbal_controller(&cfg0);
+    let three_d = cfg0.kinematics.is_some();
+    let needs = Needs {
+        joints: controller.has_pointing_loop()
+            || GimbalAxis::ALL
+                .iter()
+                .any(|&a| cfg0.axis(a).remedies.friction_compensation.is_some()),
+        attitude: controller.has_pointing_loop(),
+        tracker: cfg0
+            .pointing_loop
+            .and_then(|p| p.tracker)
+            .map(|t| Needs::tracker_schedule(&t, cfg0.loop_rate_hz)),
+    };
+    let mut inputs = PeriodInputs::new(
+        needs,
+        cfg0.loop_rate_hz,
+        cfg0.plant_rate_hz,
+        three_d,
+        [cfg0.pan.base_axis, cfg0.tilt.base_axis],
+    );
+    controller.set_commanded(AzEl {
+        azimuth_rad: node.param_f64("los_azimuth_rad"),
+        elevation_rad: node.param_f64("los_elevation_rad"),
+    });
 
     let mut gyro = node.subscription::<Imu>(
         topics::GYRO,
@@ -94,23 +174,90 @@ fn run() -> Result<(), NodeError> {
         topics::EFFORT,
         topics::offered_qos(topics::EFFORT, node.use_sim_time()),
     )?;
+    let stream_reader = topics::loop_stream_reader(node.use_sim_time());
+    // The pointing loop's and the feedforward's inputs, read only when the config uses them.
+    let mut joint_sub = if needs.joints {
+        Some(node.subscription::<JointState>(
+            topics::JOINT_STATES,
+            JointState::TYPE_NAME,
+            stream_reader.clone(),
+        )?)
+    } else {
+        None
+    };
+    let mut attitude_sub = if needs.attitude {
+        Some(node.subscription::<Imu>(topics::BASE_IMU, Imu::TYPE_NAME, stream_reader.clone())?)
+    } else {
+        None
+    };
+    let mut tracker_sub = if needs.tracker.is_some() {
+        Some(node.subscription::<Vector3Stamped>(
+            topics::TRACKER_ERROR,
+            Vector3Stamped::TYPE_NAME,
+            stream_reader.clone(),
+        )?)
+    } else {
+        None
+    };
+    let mut los_command_sub = if controller.has_pointing_loop() {
+        Some(node.subscription::<Vector3Stamped>(
+            topics::LOS_COMMAND,
+            Vector3Stamped::TYPE_NAME,
+            topics::reliable_reader(10),
+        )?)
+    } else {
+        None
+    };
     let mut waiter = Waiter::new()?;
     let mut clock = NodeClock::new(&mut node, &mut waiter)?;
     waiter.watch(&mut gyro)?;
     waiter.watch(&mut rate_cmd)?;
+    for s in joint_sub.iter_mut() {
+        waiter.watch(s)?;
+    }
+    for s in attitude_sub.iter_mut() {
+        waiter.watch(s)?;
+    }
+    for s in tracker_sub.iter_mut() {
+        waiter.watch(s)?;
+    }
+    for s in los_command_sub.iter_mut() {
+        waiter.watch(s)?;
+    }
     let period_ns = (1e9 / cfg0.loop_rate_hz).round() as i64;
     node.info(&format!(
-        "{} at {} Hz on {}: pan {} kp {}, tilt {} kp {}",
+        "{} at {} Hz on {}: pan {} kp {}, tilt {} kp {}{}{}",
         loaded.name,
         cfg0.loop_rate_hz,
         node.resolve(topics::GYRO),
         cfg0.pan.controller.shape.key(),
         cfg0.pan.controller.kp_nm_s_per_rad,
         cfg0.tilt.controller.shape.key(),
-        cfg0.tilt.controller.kp_nm_s_per_rad
+        cfg0.tilt.controller.kp_nm_s_per_rad,
+        match &cfg0.pointing_loop {
+            Some(p) => format!(
+                "; pointing loop {} Hz{}",
+                p.bandwidth_hz,
+                if p.tracker.is_some() {
+                    " with a tracker"
+                } else {
+                    ""
+                }
+            ),
+            None => String::new(),
+        },
+        if needs.joints && !controller.has_pointing_loop() {
+            "; friction feedforward"
+        } else {
+            ""
+        }
     ));
 
     let mut target = [0.0f64; 2];
+    // Admitted gyro samples waiting for their period's other inputs: (stamp, [pan, tilt],
+    // start ramp).
+    let mut waiting: VecDeque<(i64, [f64; 2], f64)> = VecDeque::new();
+    let mut not_matched = 0u64;
     let mut last_gyro = Instant::now();
     let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
     let mut stale = false;
@@ -143,11 +290,24 @@ fn run() -> Result<(), NodeError> {
                 // The services also report the start-up values once: nothing to do for those.
                 Ok(new) if new != *cfg => {
                     *cfg = new;
-                    for (i, &a) in GimbalAxis::ALL.iter().enumerate() {
-                        loops[i]
-                            .retune(cfg.axis(a).controller, cfg.axis(a).actuator.torque_limit_nm);
+                    for a in GimbalAxis::ALL {
+                        controller.retune(
+                            a,
+                            cfg.axis(a).controller,
+                            cfg.axis(a).actuator.torque_limit_nm,
+                        );
                     }
                     node.info(&format!("{name} set to {}", params::show(&value)));
+                }
+                Ok(_) if name == "los_azimuth_rad" || name == "los_elevation_rad" => {
+                    let los = AzEl {
+                        azimuth_rad: node.param_f64("los_azimuth_rad"),
+                        elevation_rad: node.param_f64("los_elevation_rad"),
+                    };
+                    if los != controller.commanded() {
+                        controller.set_commanded(los);
+                        node.info(&format!("commanded LOS: {}", show_los(los)));
+                    }
                 }
                 Ok(_) => {}
                 Err(e) => node.warn(&format!("{name}: {e}")),
@@ -185,6 +345,45 @@ fn run() -> Result<(), NodeError> {
                 _ => i64::MAX,
             }
         };
+        for sub in joint_sub.iter() {
+            while let Ok(Some((j, _))) = sub.take() {
+                if let Some(angles) = axes::joint_positions(&j)
+                    && angles.iter().all(|x| x.is_finite())
+                {
+                    inputs.joints(j.header.stamp.to_nanos(), angles);
+                }
+            }
+        }
+        for sub in attitude_sub.iter() {
+            while let Ok(Some((imu, _))) = sub.take() {
+                if axes::body_rates(&imu).iter().all(|x| x.is_finite()) {
+                    inputs.imu(imu);
+                }
+            }
+        }
+        for sub in tracker_sub.iter() {
+            while let Ok(Some((f, _))) = sub.take() {
+                let angles = axes::tracker_angles(&f);
+                if angles.iter().all(|x| x.is_finite()) {
+                    inputs.frame(f.header.stamp.to_nanos(), angles);
+                }
+            }
+        }
+        for sub in los_command_sub.iter() {
+            while let Ok(Some((c, _))) = sub.take() {
+                match los_of_command(&c) {
+                    Ok(los) => {
+                        controller.set_commanded(los);
+                        node.info(&format!(
+                            "commanded LOS from {}: {}",
+                            node.resolve(topics::LOS_COMMAND),
+                            show_los(los)
+                        ));
+                    }
+                    Err(e) => node.warn(&format!("LOS command refused: {e}")),
+                }
+            }
+        }
         loop {
             let sample = match gyro.take() {
                 Ok(Some((imu, _))) => imu,
@@ -226,6 +425,25 @@ fn run() -> Result<(), NodeError> {
             } else {
                 1.0
             };
+            waiting.push_back((stamp, measured, ramp));
+        }
+        // Each admitted sample with its period's other inputs: on sim time it waits for them.
+        while let Some(&(stamp, measured, ramp)) = waiting.front() {
+            let Some(matched) = inputs.take(stamp, clock.is_sim()) else {
+                if clock.is_sim() {
+                    break;
+                }
+                // On the wall clock only before the first encoder reading: not acted on.
+                waiting.pop_front();
+                not_matched += 1;
+                continue;
+            };
+            waiting.pop_front();
+            let first_ns = freshness.first_ns.unwrap_or(stamp);
+            let k = ((stamp - first_ns) as f64 * cfg0.loop_rate_hz / 1e9)
+                .round()
+                .max(0.0) as u64;
+            let frames = tracker_frames(&matched.frames, first_ns, cfg0.loop_rate_hz);
             let now = Instant::now();
             if updates > 0 {
                 let gap = now - last_gyro;
@@ -245,10 +463,19 @@ fn run() -> Result<(), NodeError> {
                 stale = false;
                 node.info("gyro back: loop closed again");
             }
-            let torque: Vec<f64> = (0..2)
-                .map(|i| loops[i].update(ramp * (target[i] - measured[i])))
-                .collect();
-            if let Err(e) = effort.publish(Float64MultiArray::from_data(torque)) {
+            let torque = controller.command(&PeriodInput {
+                k,
+                gyro_rad_s: measured,
+                joints_rad: matched.joints_rad,
+                attitude: match matched.attitude {
+                    AttitudeAt::PerAxis(a) => BaseAttitude::PerAxis(a),
+                    AttitudeAt::ThreeD(q) => BaseAttitude::ThreeD(q),
+                },
+                frames: [&frames[0], &frames[1]],
+                rate_target_rad_s: target,
+                ramp,
+            });
+            if let Err(e) = effort.publish(Float64MultiArray::from_data(torque.to_vec())) {
                 node.warn(&format!("effort publish failed: {e:?}"));
             }
             if updates == 0 {
@@ -273,9 +500,10 @@ fn run() -> Result<(), NodeError> {
         }
     }
     node.info(&format!(
-        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands; {} stale samples not acted on; largest gyro gap {:.1} ms",
+        "stopped after {updates} updates; refused {} gyro samples, {commands_refused} rate commands; {} stale samples not acted on, {not_matched} before the first encoder reading; {} tracker frames skipped; largest gyro gap {:.1} ms",
         guard.refused(),
         freshness.stale,
+        controller.tracker_frames_skipped(),
         stats.largest_gyro_gap_ms
     ));
     // A gap still open at the end is a gap too (a stream that never came back).
