@@ -1,5 +1,6 @@
 # The paper's gimbal (§2.4): Table 4 plant, the paper disturbance profile at Table 2 levels,
-# PI(LPF) LEAD at 1 kHz with a one-sample computation delay.
+# PI(LPF) LEAD at 1 kHz with a one-sample computation delay, and (beyond the paper) a pointing
+# loop around the rate loops that holds the LOS.
 format: eots-gimbal-config/1
 description: >-
   Two-axis EOTS of the paper: Table 4 inertia and friction, pan driven by yaw (0.0559 rad/s RMS)
@@ -15,9 +16,19 @@ simulation:
   duration_s: 60.0
   settle_s: 5.0
   seed: 1
-  # LOS jitter is measured above 1 Hz: below it the tracker holds the LOS, and the gyro's angle
-  # random walk would grow with the run length.
+  # The jitter is reported above 1 Hz, the drift below it; with the pointing loop on,
+  # `los_rms_urad` is the whole pointing error (no high-pass), both together.
   jitter_highpass_hz: 1.0
+# An angle loop around the rate loops (issue 14): it holds the commanded LOS from the joint
+# encoders on the drone's INS attitude, so the gyro's angle random walk does not make the LOS
+# wander (a rate loop alone holds the integral of the measured rate). The nodes read the INS
+# attitude from disturbance/imu and add this model's error to it.
+pointing_loop:
+  bandwidth_hz: 5.0              # well below the rate loops' crossovers (about 60 Hz)
+  ins:                           # a GNSS-aided tactical INS: white attitude noise, no drift
+    rate_hz: 200.0
+    attitude_noise_rad: 2.0e-5
+    drift_rad_s: 0.0
 pan:
   base_axis: yaw
   plant:

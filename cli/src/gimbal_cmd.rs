@@ -177,6 +177,10 @@ pub struct SimulateArgs {
     /// Controller shape on both axes instead of the configured one: p, pi, pi_lpf, pi_lead, pi_lpf_lead.
     #[arg(long)]
     pub controller: Option<String>,
+    /// Leave the config's pointing loop out: the rate loops alone (what the paper simulates),
+    /// `los_rms_urad` then the jitter.
+    #[arg(long)]
+    pub no_pointing_loop: bool,
     /// Simulated time, s (default: the config's).
     #[arg(long = "duration", value_name = "S")]
     pub duration_s: Option<f64>,
@@ -211,6 +215,9 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
         for axis in GimbalAxis::ALL {
             cfg.axis_mut(axis).controller.shape = shape;
         }
+    }
+    if args.no_pointing_loop {
+        cfg.pointing_loop = None;
     }
     if let Some(d) = args.duration_s {
         cfg.simulation.duration_s = d;

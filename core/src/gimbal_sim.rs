@@ -84,6 +84,9 @@ pub struct PlantSample {
     pub gyro_rad_s: [f64; 2],
     /// The encoders: absolute joint angles.
     pub joints: JointAngles,
+    /// The joint rates, [pan, tilt] rad/s: each axis' inertial rate less the base's rate about
+    /// its bearing (at these joint angles).
+    pub joint_rate_rad_s: [f64; 2],
     /// The LOS error against the LOS at t = 0: [to the left, down], rad (what only a
     /// simulator knows; a tracker measures it).
     pub los_error_rad: [f64; 2],
@@ -183,9 +186,16 @@ impl GimbalPlant {
             &line_of_sight(&payload_attitude(&self.attitude_now, joints)),
             self.reference,
         );
+        let (sin_p, cos_p) = joints.pan_rad.sin_cos();
+        let b = &self.base_now;
+        let joint_rate_rad_s = [
+            self.pan.state().rate_rad_s - b.z,
+            self.tilt.state().rate_rad_s - tilt_bearing_rate(sin_p, cos_p, b.x, b.y),
+        ];
         PlantSample {
             gyro_rad_s,
             joints,
+            joint_rate_rad_s,
             los_error_rad: [error.cross_elevation_rad, -error.elevation_rad],
         }
     }
@@ -205,7 +215,7 @@ impl GimbalPlant {
         // frame's y at the period's pan angle.
         let (sin_p, cos_p) = self.joints_now.pan_rad.sin_cos();
         for (j, b) in self.tilt_base.iter_mut().enumerate() {
-            *b = -sin_p * base.roll[j] + cos_p * base.pitch[j];
+            *b = tilt_bearing_rate(sin_p, cos_p, base.roll[j], base.pitch[j]);
         }
         let axis_bases: [&[f64]; 2] = [&base.yaw[..=sub], &self.tilt_base];
         let sims = [&mut self.pan, &mut self.tilt];
@@ -226,6 +236,12 @@ impl GimbalPlant {
         }
         self.base_now = base.at(sub);
     }
+}
+
+/// The base's rate about the tilt bearing (the pan frame's y) at a pan angle of sine `sin_p`
+/// and cosine `cos_p`, rad/s.
+fn tilt_bearing_rate(sin_p: f64, cos_p: f64, roll_rad_s: f64, pitch_rad_s: f64) -> f64 {
+    -sin_p * roll_rad_s + cos_p * pitch_rad_s
 }
 
 /// The simulated tracker of both axes (pan: cross-elevation, tilt: depression), when the

@@ -254,10 +254,12 @@ mod tests {
     use crate::paper::paper_profile;
     use crate::stabilization::run;
 
+    /// paper.yaml's rate loops alone (the tests set the pointing loop they study).
     fn paper(duration_s: f64) -> GimbalConfig {
         let mut cfg =
             GimbalConfig::from_yaml(include_str!("../../launch_configs/paper.yaml")).unwrap();
         cfg.simulation.duration_s = duration_s;
+        cfg.pointing_loop = None;
         cfg
     }
 

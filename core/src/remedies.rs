@@ -90,6 +90,8 @@ mod tests {
         let mut cfg =
             GimbalConfig::from_yaml(include_str!("../../launch_configs/paper.yaml")).unwrap();
         cfg.simulation.duration_s = 30.0;
+        // The rate loops alone, as the README's friction figures.
+        cfg.pointing_loop = None;
         for axis in GimbalAxis::ALL {
             let a = cfg.axis_mut(axis);
             a.gyro.noise_density_rad_s_sqrt_hz = 0.0;

@@ -130,22 +130,28 @@ pub fn run_with_base_rates(
         .iter()
         .zip(bases)
         .map(|(&axis, base)| {
-            let pointing = config.pointing_loop.as_ref().map(|p| AxisPointingSetup {
-                config: p,
-                ins_stream: crate::streams::ins_error(config.axis(axis).base_axis),
-                tracker_stream: crate::streams::tracker_noise(axis),
-            });
             let trace = simulate_axis_pointed(
                 &config.axis_loop(axis),
                 base,
                 &config.timing(),
                 config.simulation.seed,
                 crate::streams::gyro_noise(axis),
-                pointing,
+                axis_pointing(config, axis),
             )?;
             axis_run(config, axis, trace)
         })
         .collect()
+}
+
+/// The pointing loop of `axis` in the per-axis model of `config` (none without one): its
+/// config and the random streams of the INS error about the axis' base axis and of the
+/// tracker noise.
+pub fn axis_pointing(config: &GimbalConfig, axis: GimbalAxis) -> Option<AxisPointingSetup<'_>> {
+    config.pointing_loop.as_ref().map(|p| AxisPointingSetup {
+        config: p,
+        ins_stream: crate::streams::ins_error(config.axis(axis).base_axis),
+        tracker_stream: crate::streams::tracker_noise(axis),
+    })
 }
 
 fn axis_run(

@@ -1271,7 +1271,10 @@ fn gimbal_config_wrong_units_or_rates_are_refused() {
         "slow_loop.yaml",
         &good
             .replace("loop_rate_hz: 1000.0", "loop_rate_hz: 20.0")
-            .replace("plant_rate_hz: 10000.0", "plant_rate_hz: 200.0"),
+            .replace("plant_rate_hz: 10000.0", "plant_rate_hz: 200.0")
+            // The pointing loop within such a loop (loop_rate_hz / 50), so that the rate loop's
+            // own limit is what is refused.
+            .replace("bandwidth_hz: 5.0", "bandwidth_hz: 0.2"),
         &["lead_pole_hz", "Nyquist"],
     );
 }

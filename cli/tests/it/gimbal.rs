@@ -74,11 +74,19 @@ fn paper_config_meets_table5_with_margins_and_torque_limit() {
 #[test]
 fn the_shapes_rank_as_the_paper_finds() {
     let los = |c: &str| {
-        let out = json(&["simulate", "--controller", c, "--duration", "20", "--json"]);
+        let out = json(&[
+            "simulate",
+            "--controller",
+            c,
+            "--no-pointing-loop",
+            "--duration",
+            "20",
+            "--json",
+        ]);
         out["axes"]["tilt"]["los_rms_urad"].as_f64().unwrap()
     };
     let (p, pi_lpf_lead) = (los("p"), los("pi_lpf_lead"));
-    // Type 1 (P) lets the LOS wander (several times the jitter, even above 1 Hz); the selected
+    // The rate loops alone, as the paper: type 1 (P) lets the LOS wander (several times the jitter, even above 1 Hz); the selected
     // PI(LPF) LEAD holds it best.
     assert!(p > 5.0 * pi_lpf_lead, "{p} vs {pi_lpf_lead}");
     for c in ["pi", "pi_lpf", "pi_lead"] {
@@ -181,11 +189,7 @@ fn bad_configs_are_refused_naming_the_field() {
         ),
         (
             "outer.yaml",
-            good.replace(
-                "pan:\n  base_axis: yaw",
-                "pointing_loop:\n  bandwidth_hz: 50.0\n  ins:\n    rate_hz: 200.0\n    \
-                 attitude_noise_rad: 0.0\n    drift_rad_s: 0.0\npan:\n  base_axis: yaw",
-            ),
+            good.replace("bandwidth_hz: 5.0", "bandwidth_hz: 50.0"),
             "pointing_loop.bandwidth_hz",
         ),
         (
@@ -503,21 +507,10 @@ fn a_gimbal_pointed_aside_and_down_feels_the_roll() {
 /// rate loop alone shows is gone.
 #[test]
 fn the_pointing_loop_reports_the_whole_pointing_error() {
-    let root = workspace_root();
-    let paper = root.join("launch_configs/paper.yaml");
-    let dir = scratch_dir("pointing_loop_cli");
-    let held_cfg = dir.join("paper_held.yaml");
-    std::fs::write(
-        &held_cfg,
-        eots_testkit::paper_config_text().replace(
-            "pan:\n  base_axis: yaw",
-            "pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
-             attitude_noise_rad: 20.0e-6\n    drift_rad_s: 0.0\npan:\n  base_axis: yaw",
-        ),
-    )
-    .unwrap();
-    let free = json(&["simulate", "--config", &path(&paper), "--json"]);
-    let held = json(&["simulate", "--config", &path(&held_cfg), "--json"]);
+    // paper.yaml ships with the loop on (5 Hz, INS noise 20 µrad); `--no-pointing-loop` runs
+    // the rate loops alone.
+    let free = json(&["simulate", "--no-pointing-loop", "--json"]);
+    let held = json(&["simulate", "--json"]);
     assert_eq!(free["pointing_loop"], false);
     assert_eq!(held["pointing_loop"], true);
     assert_eq!(held["remedies"], serde_json::json!([]));
@@ -541,6 +534,12 @@ fn the_pointing_loop_reports_the_whole_pointing_error() {
             g(h, "los_rms_urad") < 0.3 * g(f, "los_rms_wideband_urad"),
             "{h}"
         );
+    }
+    // The paper's Table 5 bounds the whole error (no high-pass) of the shipped config.
+    let table5 = [("pan", 46.0), ("tilt", 107.0)];
+    for (a, bound) in table5 {
+        let whole = held["axes"][a]["los_rms_urad"].as_f64().unwrap();
+        assert!(whole <= bound, "{a}: {whole} µrad whole, Table 5 {bound}");
     }
 }
 

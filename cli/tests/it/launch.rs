@@ -110,6 +110,127 @@ fn lockstep_launch_equals_the_in_process_simulation_and_records_the_run() {
     }
 }
 
+/// The same over DDS with everything the controller can run: per axis and in 3-D (pointed 45°
+/// aside, 30° down), each with the pointing loop on a drifting, noisy INS corrected by a 30 Hz
+/// tracker (its frames on `tracker/los_error`, 50 ms late), and friction feedforward on both
+/// axes from a quantized encoder. Every figure equals `eots simulate`'s exactly, and the gimbal
+/// topics equal `simulate --out`'s byte for byte.
+#[test]
+fn lockstep_with_pointing_loop_tracker_and_friction_feedforward_equals_the_simulation() {
+    let name = "lockstep_with_pointing_loop_tracker_and_friction_feedforward_equals_the_simulation";
+    if !dds_allowed(name) {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_lockstep_held");
+    let tracker = "pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
+                   attitude_noise_rad: 2.0e-5\n    drift_rad_s: 2.0e-5\n  tracker:\n    \
+                   rate_hz: 30.0\n    latency_s: 0.05\n    noise_rad: 2.0e-5\n    \
+                   correction_hz: 0.5\n";
+    let feedforward = "  remedies:\n    friction_compensation:\n      coulomb_nm: 0.001\n      \
+                       viscous_nm_s_per_rad: 0.0012\n      smoothing_rad_s: 0.002\n      \
+                       encoder_resolution_rad: 6.0e-6\n";
+    let held = |file: &str| {
+        let text = eots_testkit::without_pointing_loop(&eots_testkit::config_text(file));
+        let text = text
+            .replace(
+                "pan:\n  base_axis: yaw",
+                &format!("{tracker}pan:\n  base_axis: yaw"),
+            )
+            .replace(
+                "tilt:\n  base_axis: pitch",
+                &format!("{feedforward}tilt:\n  base_axis: pitch"),
+            );
+        // 3 s, 1 s of it settling: the 5 Hz angle loop has settled by then.
+        let text = text.replace("settle_s: 5.0", "settle_s: 1.0");
+        format!("{}\n{feedforward}", text.trim_end())
+    };
+    let launch_text = std::fs::read_to_string(
+        eots_testkit::workspace_root().join("launch_configs/paper_launch.yaml"),
+    )
+    .unwrap();
+    for (file, domain) in [("paper.yaml", "91"), ("paper_pointed.yaml", "92")] {
+        let config = dir.join(format!("held_{file}"));
+        std::fs::write(&config, held(file)).unwrap();
+        let launch = dir.join(format!("launch_{file}"));
+        std::fs::write(
+            &launch,
+            launch_text.replace(
+                "gimbal_config: paper.yaml",
+                &format!("gimbal_config: {}", config.display()),
+            ),
+        )
+        .unwrap();
+        let run = json_env(
+            &[
+                "launch".as_ref(),
+                launch.as_os_str(),
+                "--duration".as_ref(),
+                "3".as_ref(),
+                "--out-dir".as_ref(),
+                dir.join(format!("runs_{file}")).as_os_str(),
+                "--json".as_ref(),
+            ],
+            &[("ROS_DOMAIN_ID", domain)],
+        );
+        assert_eq!(run["outcome"], "completed", "{file}: {run}");
+        assert!(run["incidents"].as_array().unwrap().is_empty(), "{run}");
+        assert_eq!(run["summary"]["pointing_loop"], true);
+        let sim = json(&[
+            "simulate".as_ref(),
+            "--config".as_ref(),
+            config.as_os_str(),
+            "--duration".as_ref(),
+            "3".as_ref(),
+            "--json".as_ref(),
+        ]);
+        assert_eq!(sim["pointing_loop"], true);
+        assert_eq!(
+            sim["remedies"],
+            serde_json::json!(["friction_compensation"])
+        );
+        for axis in ["pan", "tilt"] {
+            for key in [
+                "los_rms_urad",
+                "los_jitter_urad",
+                "los_drift_urad",
+                "los_peak_urad",
+                "los_rms_wideband_urad",
+                "los_mean_urad",
+            ] {
+                let a = run["summary"]["axes"][axis][key].as_f64().unwrap();
+                let b = sim["axes"][axis][key].as_f64().unwrap();
+                assert_eq!(a, b, "{file} {axis} {key}: DDS {a} vs in-process {b}");
+            }
+        }
+        let bag = run["bag"].as_str().unwrap();
+        let sim_bag = dir.join(format!("sim_{file}.mcap"));
+        json(&[
+            "simulate".as_ref(),
+            "--config".as_ref(),
+            config.as_os_str(),
+            "--duration".as_ref(),
+            "3".as_ref(),
+            "--out".as_ref(),
+            sim_bag.as_os_str(),
+            "--json".as_ref(),
+        ]);
+        for topic in [
+            "/gimbal/gyro",
+            "/gimbal/joint_states",
+            "/gimbal/effort_command",
+            "/gimbal/los_error",
+        ] {
+            let (over_dds, in_process) = (payloads(bag.as_ref(), topic), payloads(&sim_bag, topic));
+            assert_eq!(over_dds.len(), 3000, "{file} {topic}");
+            assert_eq!(over_dds.len(), in_process.len(), "{file} {topic}");
+            if let Some(k) = (0..over_dds.len()).find(|&k| over_dds[k] != in_process[k]) {
+                panic!("{file} {topic}: message {k} differs from simulate --out");
+            }
+        }
+    }
+}
+
 /// The payloads of `topic` in `bag`, in the order written.
 fn payloads(bag: &std::path::Path, topic: &str) -> Vec<Vec<u8>> {
     let bytes = std::fs::read(bag).unwrap();

@@ -114,7 +114,7 @@ fn simulate_on_the_paper_config_matches_its_snapshot_and_the_readme() {
     // The README's sentence on paper.yaml, from this output.
     let axes = &r["axes"];
     let line = format!(
-        "PI(LPF) LEAD gives pan {:.1} µrad,\ntilt {:.1} µrad jitter (Table 5: 46, 107), gain margins {:.1} / {:.1} dB, phase margins {:.0}° / {:.0}°",
+        "PI(LPF) LEAD gives pan {:.1} µrad,\ntilt {:.1} µrad whole pointing error (Table 5: 46, 107), gain margins {:.1} / {:.1} dB, phase margins {:.0}° / {:.0}°",
         f(&axes["pan"]["los_rms_urad"]),
         f(&axes["tilt"]["los_rms_urad"]),
         f(&axes["pan"]["gain_margin_db"]),

@@ -17,7 +17,8 @@ use crate::controller::RateController;
 use crate::gimbal_config::{GimbalAxis, GimbalConfig};
 use crate::lti::Margins;
 use crate::profile::DisturbanceProfile;
-use crate::simulate::{SimError, simulate_axis};
+use crate::simulate::{SimError, simulate_axis_pointed};
+use crate::stabilization::axis_pointing;
 use crate::stabilization::base_rate;
 use crate::synth::SynthError;
 
@@ -107,12 +108,13 @@ pub fn tune_axis(
             return Ok(None);
         }
         simulated.set(simulated.get() + 1);
-        let trace = simulate_axis(
+        let trace = simulate_axis_pointed(
             &axis_loop,
             &base,
             &cfg.timing(),
             cfg.simulation.seed,
             crate::streams::gyro_noise(axis),
+            axis_pointing(&cfg, axis),
         )?;
         let s = trace.summary(cfg.simulation.settle_s, cfg.simulation.jitter_highpass_hz)?;
         Ok(Some(Evaluated {

@@ -18,7 +18,8 @@ use crate::lti::Margins;
 use crate::plant::AxisPlant;
 use crate::profile::DisturbanceProfile;
 use crate::rate_loop::LoopModel;
-use crate::simulate::{AxisLoop, simulate_axis};
+use crate::simulate::{AxisLoop, simulate_axis_pointed};
+use crate::stabilization::axis_pointing;
 use crate::stabilization::base_rate;
 use crate::synth::unit_interval;
 
@@ -205,12 +206,13 @@ impl SetEvaluator<'_> {
                             .map(|l| {
                                 let mut l = *l;
                                 l.controller = c;
-                                let trace = simulate_axis(
+                                let trace = simulate_axis_pointed(
                                     &l,
                                     &self.base,
                                     &cfg.timing(),
                                     cfg.simulation.seed,
                                     crate::streams::gyro_noise(self.axis),
+                                    axis_pointing(cfg, self.axis),
                                 )?;
                                 let s = trace.summary(
                                     cfg.simulation.settle_s,

@@ -75,7 +75,7 @@ impl GimbalState {
         GimbalState {
             los_rad: sample.los_error_rad,
             joint_rad: [sample.joints.pan_rad, sample.joints.tilt_rad],
-            joint_rate_rad_s: axes.map(|s| s.state().rate_rad_s - s.base_rate_rad_s()),
+            joint_rate_rad_s: sample.joint_rate_rad_s,
             torque_nm: axes.map(|s| s.last_torque_and_friction_nm().0),
         }
     }

@@ -44,14 +44,19 @@ fn refused_gyro_samples_never_reach_the_effort_output() {
         "Float64MultiArray",
     );
     common::spin(&mut node);
+    // The rate loops alone: the gyro is all this test publishes (the pointing loop would wait
+    // for the encoders and the INS).
+    let dir = eots_testkit::scratch_dir("controller_guard");
+    let config = dir.join("rate_loops.yaml");
+    std::fs::write(
+        &config,
+        eots_testkit::without_pointing_loop(&eots_testkit::paper_config_text()),
+    )
+    .unwrap();
     let controller = Command::new(env!("CARGO_BIN_EXE_stabilization_controller"))
-        .args([
-            "--ros-args",
-            "-p",
-            "stale_timeout_s:=5.0",
-            "-p",
-            "max_gyro_age_s:=0.0",
-        ])
+        .args(["--ros-args", "-p"])
+        .arg(format!("config_file:={}", config.display()))
+        .args(["-p", "stale_timeout_s:=5.0", "-p", "max_gyro_age_s:=0.0"])
         .env("ROS_DOMAIN_ID", "87")
         .spawn()
         .unwrap();

@@ -94,6 +94,25 @@ pub fn config_text(file: &str) -> String {
         )
 }
 
+/// A gimbal config's text without its `pointing_loop` section: the rate loops alone.
+pub fn without_pointing_loop(text: &str) -> String {
+    let mut out = String::new();
+    let mut inside = false;
+    for line in text.lines() {
+        if line.starts_with("pointing_loop:") {
+            inside = true;
+            continue;
+        }
+        if inside && (line.starts_with(' ') || line.is_empty()) {
+            continue;
+        }
+        inside = false;
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
+}
+
 /// A fresh scratch directory under the workspace `target/`, removed and re-created per call.
 pub fn scratch_dir(name: &str) -> PathBuf {
     let dir = workspace_root().join("target/test-scratch").join(name);

@@ -436,6 +436,17 @@ fn run() -> Result<(), NodeError> {
                 // On the wall clock only before the first encoder reading: not acted on.
                 waiting.pop_front();
                 not_matched += 1;
+                if not_matched.is_power_of_two() {
+                    node.warn(&format!(
+                        "gyro sample not acted on: no encoder reading on {} yet (the {} needs the joint angles); {not_matched} so far",
+                        node.resolve(topics::JOINT_STATES),
+                        if controller.has_pointing_loop() {
+                            "pointing loop"
+                        } else {
+                            "friction feedforward"
+                        }
+                    ));
+                }
                 continue;
             };
             waiting.pop_front();
