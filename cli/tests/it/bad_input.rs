@@ -1270,6 +1270,7 @@ fn gimbal_config_wrong_units_or_rates_are_refused() {
         &dir,
         "slow_loop.yaml",
         &good
+            .replace("    rate_hz: 200.0", "    rate_hz: 10.0")
             .replace("loop_rate_hz: 1000.0", "loop_rate_hz: 20.0")
             .replace("plant_rate_hz: 10000.0", "plant_rate_hz: 200.0")
             // The pointing loop within such a loop (loop_rate_hz / 50), so that the rate loop's
