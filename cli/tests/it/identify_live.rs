@@ -268,6 +268,9 @@ fn unknown_plant_to_verified_robust_gains() {
         "--robust".as_ref(),
         "--config".as_ref(),
         identified.as_os_str(),
+        // 10 s per candidate (the default is 20): the check below runs the true plant as long.
+        "--evaluation-s".as_ref(),
+        "10".as_ref(),
         "--out".as_ref(),
         robust_path.as_os_str(),
         "--json".as_ref(),
