@@ -309,6 +309,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                     "gain_margin_db": r.margins.gain_margin_db,
                     "phase_margin_deg": r.margins.phase_margin_deg,
                     "crossover_hz": r.margins.crossover_hz,
+                    // The angle loop around the rate loop (null without one).
+                    "pointing_loop": r.pointing_margins.map(|m| json!({
+                        "gain_margin_db": m.gain_margin_db,
+                        "phase_margin_deg": m.phase_margin_deg,
+                        "crossover_hz": m.crossover_hz,
+                    })),
                     "base_axis": cfg.axis(r.axis).base_axis.name(),
                     "remedies": cfg.axis(r.axis).remedies.names(),
                 }),

@@ -252,11 +252,18 @@ impl GimbalConfig {
         }
     }
 
+    /// The linear loop of `axis` the margins are taken on. A friction feedforward's viscous
+    /// term pushes with the bearing's relative rate, so the plant's damping is the true viscous
+    /// friction less the model's (negative, an unstable plant, when the model overestimates it).
     pub fn loop_model(&self, axis: GimbalAxis) -> LoopModel {
         let a = self.axis(axis);
+        let fed_forward = a
+            .remedies
+            .friction_compensation
+            .map_or(0.0, |f| f.viscous_nm_s_per_rad);
         LoopModel {
             inertia_kg_m2: a.plant.inertia_kg_m2,
-            viscous_nm_s_per_rad: a.plant.friction.viscous_nm_s_per_rad,
+            viscous_nm_s_per_rad: a.plant.friction.viscous_nm_s_per_rad - fed_forward,
             loop_rate_hz: self.loop_rate_hz,
             delay_samples: self.delay_samples,
             gyro_bandwidth_hz: a.gyro.bandwidth_hz,

@@ -137,6 +137,15 @@ impl DiscreteRateController {
     }
 }
 
+/// The factors of the open loop at one frequency.
+struct LoopParts {
+    z: Complex64,
+    controller: Complex64,
+    plant: Complex64,
+    gyro: Complex64,
+    delay: Complex64,
+}
+
 /// Linear models of everything in the discrete loop besides the controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopModel {
@@ -171,11 +180,33 @@ pub fn discrete_controller_response(design: &RateController, dt: f64, z: Complex
 impl LoopModel {
     /// Open loop L(e^{jωT}) = C(z) · G_zoh(z) · H_gyro(z) · z^−delay, at `f_hz`.
     pub fn open_loop(&self, design: &RateController, f_hz: f64) -> Complex64 {
+        let p = self.parts(design, f_hz);
+        p.controller * p.plant * p.gyro * p.delay
+    }
+
+    /// The pointing loop around it at `f_hz`: its gain `2π · bandwidth_hz` per radian, the
+    /// closed rate loop from rate command to the payload's rate (`C G z^−d / (1 + L)`: the gyro
+    /// is inside the rate loop, not the angle's path), and the angle integrated over a period.
+    pub fn pointing_open_loop(
+        &self,
+        design: &RateController,
+        bandwidth_hz: f64,
+        f_hz: f64,
+    ) -> Complex64 {
+        let p = self.parts(design, f_hz);
+        let l = p.controller * p.plant * p.gyro * p.delay;
+        let rate_per_command = p.controller * p.plant * p.delay / (1.0 + l);
+        let dt = 1.0 / self.loop_rate_hz;
+        TAU * bandwidth_hz * rate_per_command * dt / (p.z - 1.0)
+    }
+
+    fn parts(&self, design: &RateController, f_hz: f64) -> LoopParts {
         let dt = 1.0 / self.loop_rate_hz;
         let z = Complex64::from_polar(1.0, TAU * f_hz * dt);
         let (j, c) = (self.inertia_kg_m2, self.viscous_nm_s_per_rad);
-        // Rate per torque 1/(Js + c) behind a zero-order hold.
-        let plant = if c > 0.0 {
+        // Rate per torque 1/(Js + c) behind a zero-order hold (c < 0: the pole outside the
+        // unit circle).
+        let plant = if c != 0.0 {
             let p = (-c * dt / j).exp();
             (1.0 - p) / (c * (z - p))
         } else {
@@ -188,10 +219,22 @@ impl LoopModel {
             }
             None => Complex64::new(1.0, 0.0),
         };
-        discrete_controller_response(design, dt, z)
-            * plant
-            * gyro
-            * z.powi(-(self.delay_samples as i32))
+        LoopParts {
+            z,
+            controller: discrete_controller_response(design, dt, z),
+            plant,
+            gyro,
+            delay: z.powi(-(self.delay_samples as i32)),
+        }
+    }
+
+    /// Margins of the pointing loop of `bandwidth_hz` around this rate loop.
+    pub fn pointing_margins(&self, design: &RateController, bandwidth_hz: f64) -> Margins {
+        stability_margins(
+            |f| self.pointing_open_loop(design, bandwidth_hz, f),
+            1e-3,
+            0.499 * self.loop_rate_hz,
+        )
     }
 
     /// Margins of the discrete loop, from 1 mHz to just below Nyquist.
@@ -301,6 +344,34 @@ mod tests {
         assert!(
             m1.gain_margin_db.is_finite() && m1.gain_margin_db > 0.0,
             "{m1:?}"
+        );
+    }
+
+    /// The pointing loop sees the closed rate loop as about 1 well below its crossover: a
+    /// 5 Hz angle loop crosses over at its bandwidth with nearly the integrator's 90° of phase;
+    /// pushed toward the rate loop's crossover it loses its margins to the rate loop's lag.
+    #[test]
+    fn the_pointing_loop_crosses_over_at_its_bandwidth() {
+        let model = LoopModel {
+            inertia_kg_m2: 0.00167,
+            viscous_nm_s_per_rad: 0.0017,
+            loop_rate_hz: 1000.0,
+            delay_samples: 1,
+            gyro_bandwidth_hz: Some(400.0),
+        };
+        let d = design(ControllerShape::PiLpfLead);
+        let slow = model.pointing_margins(&d, 5.0);
+        // (This design's rate loop crosses over at 30 Hz: its peaking lifts 5 Hz by 10 %.)
+        assert!((slow.crossover_hz / 5.0 - 1.0).abs() < 0.15, "{slow:?}");
+        assert!(
+            slow.phase_margin_deg > 80.0 && slow.gain_margin_db > 15.0,
+            "{slow:?}"
+        );
+        let rate = model.margins(&d);
+        let fast = model.pointing_margins(&d, 0.5 * rate.crossover_hz);
+        assert!(
+            fast.phase_margin_deg < slow.phase_margin_deg - 20.0,
+            "{fast:?} vs {slow:?}"
         );
     }
 }

@@ -1,11 +1,12 @@
 //! The stability verdict of a loop, as a gimbal engineer judges it on the bench: from the time
 //! response of the linear loop, which the margins alone cannot settle for these loops.
 
-use crate::rate_loop::DiscreteRateController;
+use crate::gimbal_controller::AxisController;
 use crate::simulate::{AxisLoop, AxisSim, SimTiming};
 
 /// Whether the loop of `axis` is stable, judged as a gimbal engineer would on the bench: kick
-/// the linear loop (friction, noise, bias and saturation removed) with a unit rate-error impulse
+/// the linear loop (friction, noise, bias and saturation removed; a friction feedforward keeps
+/// its viscous term) with a unit rate-error impulse
 /// and check that the response dies out: its peak over the last half second of 3 s must be
 /// below a tenth of its peak over the first half second. Frequency-domain margins cannot say
 /// this alone for these loops: with two integrators a too-high gain leaves the phase crossing
@@ -17,18 +18,23 @@ pub fn loop_is_stable(axis: &AxisLoop, timing: &SimTiming) -> bool {
     lin.torque_limit_nm = f64::INFINITY;
     lin.gyro.noise_density_rad_s_sqrt_hz = 0.0;
     lin.gyro.bias_rad_s = 0.0;
+    // The friction feedforward's linear part (its viscous term) is part of the loop.
+    if let Some(f) = lin.remedies.friction_compensation.as_mut() {
+        f.coulomb_nm = 0.0;
+        f.encoder_resolution_rad = 0.0;
+    }
     let Ok(mut sim) = AxisSim::new(&lin, timing, 0.0, 0, 0) else {
         return false;
     };
-    let mut controller =
-        DiscreteRateController::new(lin.controller, timing.loop_rate_hz, f64::INFINITY);
+    let mut controller = AxisController::new(&lin, timing.loop_rate_hz);
     let base = vec![0.0; sim.sub_steps() + 1];
     let periods = (3.0 * timing.loop_rate_hz).round() as usize;
     let half = periods / 6;
     let (mut early, mut late) = (0.0f64, 0.0f64);
     for k in 0..periods {
         let kick = if k == 0 { 1.0 } else { 0.0 };
-        let command = controller.update(kick - sim.sample_gyro());
+        let joint = sim.state().angle_rad - sim.base_angle_rad();
+        let command = controller.command(kick - sim.sample_gyro(), joint);
         sim.advance(command, &base);
         let r = sim.state().rate_rad_s.abs();
         if !r.is_finite() {

@@ -25,6 +25,8 @@ pub struct AxisRun {
     pub summary: AxisSummary,
     /// Margins of the discrete loop with delay and gyro filter.
     pub margins: Margins,
+    /// Margins of the pointing loop around it, when the config has one.
+    pub pointing_margins: Option<Margins>,
 }
 
 /// The drone's rate about `body`, at the plant rate, one sample more than the run's periods.
@@ -164,14 +166,16 @@ fn axis_run(
         config.simulation.jitter_highpass_hz,
     )?;
     // The secant-corrected pan loop has the per-axis loop's gain at any tilt angle.
-    let margins = config
-        .loop_model(axis)
-        .margins(&config.axis(axis).controller);
+    let model = config.loop_model(axis);
+    let design = &config.axis(axis).controller;
     Ok(AxisRun {
         axis,
         trace,
         summary,
-        margins,
+        margins: model.margins(design),
+        pointing_margins: config
+            .pointing_loop
+            .map(|p| model.pointing_margins(design, p.bandwidth_hz)),
     })
 }
 
