@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::controller::{ControllerShape, LinearAxis, RateController};
+use crate::isolator::IsolatorConfig;
 use crate::plant::AxisPlant;
 use crate::pointing::PointingLoopConfig;
 use crate::rate_loop::LoopModel;
@@ -94,6 +95,10 @@ pub struct GimbalConfig {
     /// the encoders on the INS attitude (absent: the rate loops alone, the paper's model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pointing_loop: Option<PointingLoopConfig>,
+    /// A passive vibration isolator between the drone and the gimbal's base (absent: the base
+    /// is the drone, the paper's model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub isolator: Option<IsolatorConfig>,
 }
 
 /// The 3-D model of [`crate::gimbal_sim`]: where the gimbal points relative to the drone at
@@ -348,6 +353,22 @@ impl GimbalConfig {
                         ),
                     ));
                 }
+            }
+        }
+        if let Some(i) = &self.isolator {
+            positive("isolator.natural_hz", i.natural_hz)?;
+            // The bilinear transform holds the mount's response where the plant rate is 20x it.
+            if i.natural_hz > self.plant_rate_hz / 20.0 {
+                return Err(invalid(
+                    "isolator.natural_hz",
+                    format!(
+                        "above plant_rate_hz / 20 ({} Hz)",
+                        self.plant_rate_hz / 20.0
+                    ),
+                ));
+            }
+            if !(i.damping > 0.0 && i.damping <= 2.0) {
+                return Err(invalid("isolator.damping", "must be in (0, 2]"));
             }
         }
         if let Some(p) = &self.pointing_loop {

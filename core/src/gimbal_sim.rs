@@ -20,6 +20,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::gimbal_config::GimbalAxis;
 use crate::gimbal_controller::{BaseAttitude, Geometry, GimbalController, PeriodInput};
+use crate::isolator::{Isolator, IsolatorConfig};
 use crate::kinematics::{
     AttitudeIntegrator, AzEl, JointAngles, LosError, base_coupling, level_los, line_of_sight,
     payload_attitude,
@@ -258,21 +259,36 @@ pub fn tracker_cameras(
     )
 }
 
-/// Simulate both axes (`loops`: pan, tilt) pointed at `pointing` on a base turning at `base`.
-/// The gyro noise of each axis uses `seed` with `gyro_streams[axis]`.
+/// Simulate both axes (`loops`: pan, tilt) pointed at `pointing` on a drone turning at
+/// `drone`, the gimbal's base on `isolator` if given (else on the drone). The gyro noise of each
+/// axis uses `seed` with `gyro_streams[axis]`; the pointing loop reads the drone's attitude.
+#[allow(clippy::too_many_arguments)]
 pub fn simulate_gimbal(
     loops: [&AxisLoop; 2],
     pointing: JointAngles,
-    base: BaseRates<'_>,
+    drone: BaseRates<'_>,
     timing: &SimTiming,
     seed: u64,
     gyro_streams: [u64; 2],
     pointing_loop: Option<&PointingLoopConfig>,
+    isolator: Option<&IsolatorConfig>,
 ) -> Result<GimbalTrace, SimError> {
-    let n = base.len();
+    let n = drone.len();
     if n == 0 {
         return Err(SimError::TooShort(0));
     }
+    let isolated: Option<[Vec<f64>; 3]> = isolator.map(|i| {
+        [drone.roll, drone.pitch, drone.yaw]
+            .map(|series| Isolator::filter(i, timing.plant_rate_hz, &series[..n]))
+    });
+    let base = match &isolated {
+        Some([roll, pitch, yaw]) => BaseRates { roll, pitch, yaw },
+        None => drone,
+    };
+    // The drone's attitude, integrated as the plant integrates its base's (and as the
+    // disturbance source publishes it): what the INS reports.
+    let mut drone_attitude = AttitudeIntegrator::level(1.0 / timing.plant_rate_hz);
+    let mut drone_now = drone_attitude.push(drone.at(0));
     let mut plant = GimbalPlant::new(loops, pointing, timing, base.at(0), seed, gyro_streams)?;
     let sub = plant.sub_steps();
     if n < sub + 1 {
@@ -314,7 +330,7 @@ pub fn simulate_gimbal(
             k: k as u64,
             gyro_rad_s: s.gyro_rad_s,
             joints_rad,
-            attitude: BaseAttitude::ThreeD(plant.attitude()),
+            attitude: BaseAttitude::ThreeD(drone_now),
             frames: [&frames[0], &frames[1]],
             rate_target_rad_s: [0.0; 2],
             ramp: 1.0,
@@ -329,6 +345,9 @@ pub fn simulate_gimbal(
             span,
             Some(([&mut trace.pan, &mut trace.tilt], s.gyro_rad_s)),
         );
+        for j in 1..=sub {
+            drone_now = drone_attitude.push(drone.at(i0 + j));
+        }
     }
     Ok(trace)
 }
@@ -391,6 +410,7 @@ mod tests {
                 &TIMING,
                 5,
                 [0, 1],
+                None,
                 None,
             )
             .unwrap();
@@ -467,6 +487,7 @@ mod tests {
                 5,
                 [0, 1],
                 None,
+                None,
             )
             .unwrap()
         };
@@ -500,6 +521,7 @@ mod tests {
             &TIMING,
             5,
             [0, 1],
+            None,
             None,
         )
         .unwrap();

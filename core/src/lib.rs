@@ -62,6 +62,7 @@ pub mod gimbal_config;
 pub mod gimbal_controller;
 pub mod gimbal_sim;
 pub mod identify;
+pub mod isolator;
 pub mod kinematics;
 pub mod los_statistics;
 pub mod lti;

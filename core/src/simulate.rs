@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::controller::RateController;
 use crate::gimbal_controller::{AxisController, per_axis_estimate};
+use crate::isolator::{Isolator, IsolatorConfig};
 use crate::los_statistics::{LosStatistics, SettleTooLong};
 use crate::plant::{AxisPlant, AxisState, FixedStep};
 use crate::pointing::{AxisPointing, InsError, PointingLoopConfig, TrackerCamera};
@@ -299,7 +300,7 @@ pub fn simulate_axis(
     seed: u64,
     stream: u64,
 ) -> Result<AxisTrace, SimError> {
-    simulate_axis_pointed(axis, base_rate_rad_s, timing, seed, stream, None)
+    simulate_axis_pointed(axis, base_rate_rad_s, timing, seed, stream, None, None)
 }
 
 /// The pointing loop of a per-axis run: its config, and the random streams of the INS error
@@ -311,17 +312,27 @@ pub struct AxisPointingSetup<'a> {
     pub tracker_stream: u64,
 }
 
-/// [`simulate_axis`], with a pointing loop around the rate loop when `pointing` is given: the
-/// LOS estimate is the true LOS angle plus the INS's error about the base axis (the encoder
-/// adds none), the rate loop follows the pointing loop's command.
+/// [`simulate_axis`] of a drone turning at `drone_rate_rad_s`, with a pointing loop around the
+/// rate loop when `pointing` is given (the LOS estimate is the encoder's joint angle on the
+/// drone's angle from its INS, with the INS's error about the base axis) and the gimbal's base
+/// on `isolator` when one is given (else the base is the drone).
 pub fn simulate_axis_pointed(
     axis: &AxisLoop,
-    base_rate_rad_s: &[f64],
+    drone_rate_rad_s: &[f64],
     timing: &SimTiming,
     seed: u64,
     stream: u64,
     pointing: Option<AxisPointingSetup<'_>>,
+    isolator: Option<&IsolatorConfig>,
 ) -> Result<AxisTrace, SimError> {
+    let isolated;
+    let base_rate_rad_s = match isolator {
+        Some(i) => {
+            isolated = Isolator::filter(i, timing.plant_rate_hz, drone_rate_rad_s);
+            &isolated[..]
+        }
+        None => drone_rate_rad_s,
+    };
     let first_base = base_rate_rad_s.first().copied().unwrap_or(0.0);
     let mut sim = AxisSim::new(axis, timing, first_base, seed, stream)?;
     let sub = sim.sub_steps();
@@ -341,6 +352,10 @@ pub fn simulate_axis_pointed(
     });
     let mut trace = AxisTrace::with_capacity(timing.loop_rate_hz, periods);
     trace.pointing_loop = outer.is_some();
+    // The drone's angle, integrated as the base's is (and as the controller node integrates
+    // the drone's rate it reads): what the INS reports.
+    let mut drone_angle_rad = 0.0;
+    let dt_plant = 1.0 / timing.plant_rate_hz;
     for k in 0..periods {
         let measured = sim.sample_gyro();
         let state = sim.state();
@@ -353,11 +368,16 @@ pub fn simulate_axis_pointed(
                     .as_mut()
                     .map(|c| c.at(k, state.angle_rad))
                     .unwrap_or_default();
-                let estimate = per_axis_estimate(joint_rad, sim.base_angle_rad(), ins.at(k), 0.0);
+                let estimate = per_axis_estimate(joint_rad, drone_angle_rad, ins.at(k), 0.0);
                 loop_.rate_command(k, estimate, &frames)
             }
             None => 0.0,
         };
+        if outer.is_some() {
+            for w in drone_rate_rad_s[k * sub..=(k + 1) * sub].windows(2) {
+                drone_angle_rad += trapezoid_step(w[0], w[1], dt_plant);
+            }
+        }
         let command = controller.command(setpoint - measured, joint_rad);
         trace.advance(
             &mut sim,

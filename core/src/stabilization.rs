@@ -101,6 +101,7 @@ pub fn run_with_body_rates(
         config.simulation.seed,
         GimbalAxis::ALL.map(crate::streams::gyro_noise),
         config.pointing_loop.as_ref(),
+        config.isolator.as_ref(),
     )?;
     GimbalAxis::ALL
         .iter()
@@ -139,6 +140,7 @@ pub fn run_with_base_rates(
                 config.simulation.seed,
                 crate::streams::gyro_noise(axis),
                 axis_pointing(config, axis),
+                config.isolator.as_ref(),
             )?;
             axis_run(config, axis, trace)
         })

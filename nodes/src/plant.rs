@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use eots_core::gimbal_config::{GimbalAxis, GimbalConfig};
 use eots_core::gimbal_sim::{BaseRates, GimbalPlant, tracker_cameras};
+use eots_core::isolator::Isolator;
 use eots_core::pointing::TrackerCamera;
 use eots_core::series::BodyAxis;
 use eots_core::simulate::{AxisSim, SimError};
@@ -103,6 +104,9 @@ impl BaseBuffer {
 pub struct SimulatedGimbal {
     model: Model,
     cameras: Option<[TrackerCamera; 2]>,
+    /// The mount between drone and base about each body axis, and the base's rate at the
+    /// last sample (the first of the next period's span).
+    isolators: Option<([Isolator; 3], [f64; 3])>,
 }
 
 #[derive(Debug, Clone)]
@@ -170,6 +174,12 @@ impl SimulatedGimbal {
         Ok(SimulatedGimbal {
             model,
             cameras: tracker_cameras(cfg.pointing_loop.as_ref(), cfg.loop_rate_hz, seed),
+            isolators: cfg.isolator.map(|i| {
+                (
+                    first_body_rad_s.map(|w| Isolator::new(&i, cfg.plant_rate_hz, w)),
+                    first_body_rad_s,
+                )
+            }),
         })
     }
 
@@ -212,9 +222,26 @@ impl SimulatedGimbal {
         }
     }
 
-    /// Applies `command_nm` ([pan, tilt]) over the period whose body rates are `body`
+    /// Applies `command_nm` ([pan, tilt]) over the period whose drone body rates are `drone`
     /// (`sub_steps() + 1` samples from its start, [roll, pitch, yaw] rad/s).
-    pub fn advance(&mut self, command_nm: [f64; 2], body: &[[f64; 3]]) {
+    pub fn advance(&mut self, command_nm: [f64; 2], drone: &[[f64; 3]]) {
+        // The base's rate through the isolator, sample by sample as `eots simulate` filters
+        // the whole series.
+        let isolated: Vec<[f64; 3]>;
+        let body = match self.isolators.as_mut() {
+            None => drone,
+            Some((isolators, last)) => {
+                isolated = std::iter::once(*last)
+                    .chain(
+                        drone[1..]
+                            .iter()
+                            .map(|w| [0, 1, 2].map(|j| isolators[j].step(w[j]))),
+                    )
+                    .collect();
+                *last = isolated[isolated.len() - 1];
+                &isolated
+            }
+        };
         match &mut self.model {
             Model::PerAxis { axes, drivers } => {
                 for (i, sim) in axes.iter_mut().enumerate() {

@@ -110,20 +110,21 @@ fn lockstep_launch_equals_the_in_process_simulation_and_records_the_run() {
     }
 }
 
-/// The same over DDS with everything the controller can run: per axis and in 3-D (pointed 45°
-/// aside, 30° down), each with the pointing loop on a drifting, noisy INS corrected by a 30 Hz
-/// tracker (its frames on `tracker/los_error`, 50 ms late), and friction feedforward on both
-/// axes from a quantized encoder. Every figure equals `eots simulate`'s exactly, and the gimbal
+/// The same over DDS with everything the suite can run: per axis and in 3-D (pointed 45°
+/// aside, 30° down), each on a 25 Hz isolator, with the pointing loop on a drifting, noisy INS
+/// corrected by a 30 Hz tracker (its frames on `tracker/los_error`, 50 ms late), and friction
+/// feedforward on both axes from a quantized encoder. Every figure equals `eots simulate`'s exactly, and the gimbal
 /// topics equal `simulate --out`'s byte for byte.
 #[test]
-fn lockstep_with_pointing_loop_tracker_and_friction_feedforward_equals_the_simulation() {
-    let name = "lockstep_with_pointing_loop_tracker_and_friction_feedforward_equals_the_simulation";
+fn lockstep_with_isolator_pointing_loop_tracker_and_feedforward_equals_the_simulation() {
+    let name = "lockstep_with_isolator_pointing_loop_tracker_and_feedforward_equals_the_simulation";
     if !dds_allowed(name) {
         return;
     }
     node_bins_built();
     let dir = scratch_dir("launch_lockstep_held");
-    let tracker = "pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
+    let tracker = "isolator:\n  natural_hz: 25.0\n  damping: 0.1\n\
+                   pointing_loop:\n  bandwidth_hz: 5.0\n  ins:\n    rate_hz: 200.0\n    \
                    attitude_noise_rad: 2.0e-5\n    drift_rad_s: 2.0e-5\n  tracker:\n    \
                    rate_hz: 30.0\n    latency_s: 0.05\n    noise_rad: 2.0e-5\n    \
                    correction_hz: 0.5\n";

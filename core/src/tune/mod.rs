@@ -115,6 +115,7 @@ pub fn tune_axis(
             cfg.simulation.seed,
             crate::streams::gyro_noise(axis),
             axis_pointing(&cfg, axis),
+            cfg.isolator.as_ref(),
         )?;
         let s = trace.summary(cfg.simulation.settle_s, cfg.simulation.jitter_highpass_hz)?;
         Ok(Some(Evaluated {

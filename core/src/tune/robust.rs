@@ -213,6 +213,7 @@ impl SetEvaluator<'_> {
                                     cfg.simulation.seed,
                                     crate::streams::gyro_noise(self.axis),
                                     axis_pointing(cfg, self.axis),
+                                    cfg.isolator.as_ref(),
                                 )?;
                                 let s = trace.summary(
                                     cfg.simulation.settle_s,
