@@ -119,6 +119,8 @@ pub struct GimbalController {
     pointing: Option<Pointing>,
     /// The LOS the pointing loop holds (at first where the gimbal points at t = 0).
     commanded: AzEl,
+    /// The most rate either loop is asked to follow, rad/s (a far LOS command slews at this).
+    max_rate_rad_s: f64,
 }
 
 impl GimbalController {
@@ -149,7 +151,13 @@ impl GimbalController {
             geometry,
             pointing,
             commanded,
+            max_rate_rad_s: f64::INFINITY,
         }
+    }
+
+    /// Limits the rate the loops follow to ±`max_rad_s` (none by default).
+    pub fn set_max_rate(&mut self, max_rad_s: f64) {
+        self.max_rate_rad_s = max_rad_s;
     }
 
     pub fn has_pointing_loop(&self) -> bool {
@@ -194,7 +202,8 @@ impl GimbalController {
         let held = self.pointing_rates(input);
         let j = input.joints_rad;
         [0, 1].map(|i| {
-            let setpoint = held[i] + input.rate_target_rad_s[i];
+            let setpoint = (held[i] + input.rate_target_rad_s[i])
+                .clamp(-self.max_rate_rad_s, self.max_rate_rad_s);
             self.axes[i].command(input.ramp * (setpoint - measured[i]), j[i])
         })
     }

@@ -111,6 +111,10 @@ mod tests {
         // (To rounding: the poles sit near z = 1, where the coefficients' last bits weigh
         // 1 / (1 + a1 + a2), about 5e4 here.)
         let constant = Isolator::filter(&cfg, fs, &[0.3; 1000]);
-        assert!(constant.iter().all(|v| (v - 0.3).abs() < 1e-9), "{:?}", &constant[..5]);
+        assert!(
+            constant.iter().all(|v| (v - 0.3).abs() < 1e-9),
+            "{:?}",
+            &constant[..5]
+        );
     }
 }

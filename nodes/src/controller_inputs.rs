@@ -251,9 +251,9 @@ impl PeriodInputs {
             if k >= latency {
                 let exposed_k = (k - latency) / per_frame * per_frame;
                 let exposed_ns = (exposed_k as f64 * 1e9 / self.loop_rate_hz).round() as i64;
-                if !self
+                if self
                     .latest_frame_ns
-                    .is_some_and(|f| f >= exposed_ns - SAME_INSTANT_NS)
+                    .is_none_or(|f| f < exposed_ns - SAME_INSTANT_NS)
                 {
                     return None;
                 }

@@ -112,7 +112,7 @@ pub struct SimulatedGimbal {
 #[derive(Debug, Clone)]
 enum Model {
     PerAxis {
-        axes: [AxisSim; 2],
+        axes: Box<[AxisSim; 2]>,
         drivers: [BodyAxis; 2],
     },
     ThreeD(Box<GimbalPlant>),
@@ -158,7 +158,7 @@ impl SimulatedGimbal {
                     )
                 });
                 Model::PerAxis {
-                    axes: [pan?, tilt?],
+                    axes: Box::new([pan?, tilt?]),
                     drivers,
                 }
             }

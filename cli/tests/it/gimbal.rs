@@ -579,3 +579,64 @@ fn friction_compensation_is_reported_and_lowers_the_jitter() {
     println!("tilt jitter {:.2} → {:.2} µrad", tilt(&free), tilt(&fc));
     assert!(tilt(&fc) < 0.9 * tilt(&free));
 }
+
+/// Issue 14's target for the remedies, on the shipped `paper_remedies.yaml` (4 kHz loop, ×3
+/// gains, friction feedforward): with an ideal gyro and the rate loops alone, the jitter above
+/// 1 Hz is at most 4.2 µrad pan and 12 µrad tilt (half of the 1 kHz loop's 8.4 / 24.3) with
+/// the friction model 30 % under and 30 % over the truth, and the margins hold (GM ≥ 6 dB,
+/// PM ≥ 40°). docs/remedies.md has the 10-seed comparison.
+#[test]
+fn the_remedies_halve_the_friction_jitter_with_the_model_30_percent_off() {
+    let dir = scratch_dir("remedies_target");
+    let shipped = eots_testkit::config_text("paper_remedies.yaml");
+    let ideal = shipped
+        .replace(
+            "noise_density_rad_s_sqrt_hz: 1.4e-4",
+            "noise_density_rad_s_sqrt_hz: 0.0",
+        )
+        .replace("bandwidth_hz: 400.0", "bandwidth_hz: null");
+    let model =
+        "friction_compensation:\n      coulomb_nm: 0.00144\n      viscous_nm_s_per_rad: 0.0017\n";
+    assert_eq!(
+        ideal.matches(model).count(),
+        2,
+        "both axes' feedforward model"
+    );
+    for scale in [0.7, 1.3] {
+        let path = dir.join(format!("model_{scale}.yaml"));
+        std::fs::write(
+            &path,
+            ideal.replace(
+                model,
+                &format!(
+                    "friction_compensation:\n      coulomb_nm: {}\n      viscous_nm_s_per_rad: {}\n",
+                    scale * 0.00144,
+                    scale * 0.0017
+                ),
+            ),
+        )
+        .unwrap();
+        let r = json(&[
+            "simulate",
+            "--config",
+            &path.display().to_string(),
+            "--no-pointing-loop",
+            "--duration",
+            "30",
+            "--json",
+        ]);
+        assert_eq!(r["remedies"], serde_json::json!(["friction_compensation"]));
+        for (axis, bound) in [("pan", 4.2), ("tilt", 12.0)] {
+            let a = &r["axes"][axis];
+            let jitter = a["los_jitter_urad"].as_f64().unwrap();
+            println!(
+                "model x{scale}: {axis} {jitter:.2} µrad, GM {:.1} dB, PM {:.0}°",
+                a["gain_margin_db"].as_f64().unwrap(),
+                a["phase_margin_deg"].as_f64().unwrap()
+            );
+            assert!(jitter <= bound, "model x{scale}, {axis}: {jitter} µrad");
+            assert!(a["gain_margin_db"].as_f64().unwrap() >= 6.0, "{a}");
+            assert!(a["phase_margin_deg"].as_f64().unwrap() >= 40.0, "{a}");
+        }
+    }
+}

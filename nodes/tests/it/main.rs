@@ -9,6 +9,7 @@ mod analyzer_gyro;
 mod controller_guard;
 mod identification;
 mod lockstep_late_reader;
+mod los_command;
 mod recorder_crash;
 mod relay_px4;
 mod replay;

@@ -100,7 +100,7 @@ pub(crate) fn specs(cfg: &GimbalConfig) -> Vec<ParamSpec> {
         params::double(
             "max_rate_command_rad_s",
             1.0,
-            "refuse rate commands beyond this, rad/s (a stray publisher cannot slew the gimbal faster)",
+            "refuse rate commands beyond this, and slew to a far LOS command no faster, rad/s (a stray publisher cannot slew the gimbal faster)",
         )
         .range(1e-3, 1e3)
         .live(),

@@ -313,6 +313,8 @@ fn run() -> Result<(), NodeError> {
                 Err(e) => node.warn(&format!("{name}: {e}")),
             }
         }
+        // A far LOS command, or a rate command, slews no faster than this.
+        controller.set_max_rate(node.param_f64("max_rate_command_rad_s"));
         if node.param_bool("follow_rate_command") {
             let max_rate = node.param_f64("max_rate_command_rad_s");
             while let Ok(Some((cmd, _))) = rate_cmd.take() {
