@@ -25,6 +25,20 @@ use crate::contract::axes;
 /// Two stamps closer than this are the same instant (the grids are whole nanoseconds).
 const SAME_INSTANT_NS: i64 = 1_000;
 
+/// Two successive disturbance samples further apart than this are not integrated across (a
+/// source that restarted, a stream that stalled): the attitude holds over the gap.
+const MAX_STEP_NS: i64 = 100_000_000;
+
+/// The time from the sample at `t0_ns` to the one at `t1_ns`, s; 0 across a gap or a jump back.
+fn step_s(t0_ns: i64, t1_ns: i64) -> f64 {
+    let d = t1_ns - t0_ns;
+    if d <= 0 || d > MAX_STEP_NS {
+        0.0
+    } else {
+        d as f64 / 1e9
+    }
+}
+
 /// The drone's attitude as the controller follows it.
 #[derive(Debug, Clone)]
 enum Attitude {
@@ -59,7 +73,7 @@ impl Attitude {
                 angle_rad,
             } => {
                 if let Some((t0, w0)) = *last {
-                    let dt = (stamp_ns - t0) as f64 / 1e9;
+                    let dt = step_s(t0, stamp_ns);
                     for i in 0..2 {
                         let b = drivers[i].index();
                         angle_rad[i] += trapezoid_step(w0[b], rates[b], dt);
@@ -72,7 +86,7 @@ impl Attitude {
                 last_stamp,
                 attitude,
             } => {
-                let dt = last_stamp.map_or(0.0, |t0| (stamp_ns - t0) as f64 / 1e9);
+                let dt = last_stamp.map_or(0.0, |t0| step_s(t0, stamp_ns));
                 let integrated = integrator.push_after(Vector3::from(rates), dt);
                 *attitude = if imu.orientation_covariance[0] == -1.0 {
                     integrated
@@ -324,6 +338,32 @@ mod tests {
         };
         assert!((b[0] - 0.061).abs() < 1e-12, "{b:?}");
         assert!(m.frames.is_empty());
+    }
+
+    #[test]
+    fn a_gap_in_the_disturbance_stream_is_not_integrated_across() {
+        let needs = Needs {
+            tracker: None,
+            ..ALL
+        };
+        let mut p = PeriodInputs::new(
+            needs,
+            1000.0,
+            10_000.0,
+            false,
+            [BodyAxis::Yaw, BodyAxis::Pitch],
+        );
+        p.joints(0, [0.0; 2]);
+        p.imu(imu(0, [0.0, 0.0, 1.0]));
+        p.imu(imu(1_000_000, [0.0, 0.0, 1.0]));
+        // The source restarts 10 s later, and another one runs 1 s behind it.
+        p.imu(imu(10_001_000_000, [0.0, 0.0, 1.0]));
+        p.imu(imu(9_001_000_000, [0.0, 0.0, 1.0]));
+        let m = p.take(20_000_000_000, false).unwrap();
+        let AttitudeAt::PerAxis(a) = m.attitude else {
+            panic!("per axis")
+        };
+        assert!((a[0] - 0.001).abs() < 1e-12, "{a:?}");
     }
 
     #[test]

@@ -268,9 +268,13 @@ fn unknown_plant_to_verified_robust_gains() {
         "--robust".as_ref(),
         "--config".as_ref(),
         identified.as_os_str(),
-        // 10 s per candidate (the default is 20): the check below runs the true plant as long.
+        // 10 s per candidate (the default is 20): the check below runs the true plant as long;
+        // at most 120 candidates per axis (the default is 300: the pan search with the pointing
+        // loop uses them all), as this test runs in the serial group.
         "--evaluation-s".as_ref(),
         "10".as_ref(),
+        "--max-evaluations".as_ref(),
+        "120".as_ref(),
         "--out".as_ref(),
         robust_path.as_os_str(),
         "--json".as_ref(),

@@ -38,6 +38,9 @@ use inputs::{Freshness, GAP_LISTED, PAUSE_LISTED, check_rate_command, start_ramp
 
 const NAME: &str = "stabilization_controller";
 
+/// Gyro samples at most waiting for their period's other inputs (10 s at 1 kHz).
+const MAX_WAITING: usize = 10_000;
+
 /// Logged once, when the first effort command goes out.
 const LOOP_CLOSED: &str = "first gyro sample acted on: loop closed";
 
@@ -428,6 +431,17 @@ fn run() -> Result<(), NodeError> {
                 1.0
             };
             waiting.push_back((stamp, measured, ramp));
+            // On sim time a sample waits for its period's other inputs; ones that never come
+            // (no plant publishing joint states, say) must not pile up without end.
+            if waiting.len() > MAX_WAITING {
+                waiting.pop_front();
+                not_matched += 1;
+                if not_matched.is_power_of_two() {
+                    node.warn(&format!(
+                        "gyro samples waited for {MAX_WAITING} periods without their encoder reading, attitude or tracker frame: the oldest dropped ({not_matched} so far)"
+                    ));
+                }
+            }
         }
         // Each admitted sample with its period's other inputs: on sim time it waits for them.
         while let Some(&(stamp, measured, ramp)) = waiting.front() {
