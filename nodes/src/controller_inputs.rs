@@ -290,6 +290,13 @@ mod tests {
         Imu::angular_rate_only(header(t_ns, "base_link"), rates)
     }
 
+    fn per_axis(m: &Matched) -> [f64; 2] {
+        match m.attitude {
+            AttitudeAt::PerAxis(a) => a,
+            AttitudeAt::ThreeD(_) => panic!("per axis expected"),
+        }
+    }
+
     const ALL: Needs = Needs {
         joints: true,
         attitude: true,
@@ -319,9 +326,7 @@ mod tests {
         assert_eq!(m.joints_rad, [0.1, 0.2]);
         assert_eq!(m.frames, [(0, [1e-6, -1e-6])]);
         // 60 ms at 1 rad/s about yaw (pan), 2 rad/s about pitch (tilt): the trapezoid's sum.
-        let AttitudeAt::PerAxis(a) = m.attitude else {
-            panic!("per axis")
-        };
+        let a = per_axis(&m);
         assert!(
             (a[0] - 0.06).abs() < 1e-12 && (a[1] - 0.12).abs() < 1e-12,
             "{a:?}"
@@ -333,9 +338,7 @@ mod tests {
             p.imu(imu(n * 100_000, [0.0, 2.0, 1.0]));
         }
         let m = p.take(t + 1_000_000, true).unwrap();
-        let AttitudeAt::PerAxis(b) = m.attitude else {
-            panic!("per axis")
-        };
+        let b = per_axis(&m);
         assert!((b[0] - 0.061).abs() < 1e-12, "{b:?}");
         assert!(m.frames.is_empty());
     }
@@ -360,9 +363,7 @@ mod tests {
         p.imu(imu(10_001_000_000, [0.0, 0.0, 1.0]));
         p.imu(imu(9_001_000_000, [0.0, 0.0, 1.0]));
         let m = p.take(20_000_000_000, false).unwrap();
-        let AttitudeAt::PerAxis(a) = m.attitude else {
-            panic!("per axis")
-        };
+        let a = per_axis(&m);
         assert!((a[0] - 0.001).abs() < 1e-12, "{a:?}");
     }
 

@@ -96,18 +96,7 @@ fn lockstep_launch_equals_the_in_process_simulation_and_records_the_run() {
         sim_bag.as_os_str(),
         "--json".as_ref(),
     ]);
-    for topic in [
-        "/gimbal/gyro",
-        "/gimbal/joint_states",
-        "/gimbal/effort_command",
-        "/gimbal/los_error",
-    ] {
-        let (over_dds, in_process) = (payloads(bag.as_ref(), topic), payloads(&sim_bag, topic));
-        assert_eq!(over_dds.len(), in_process.len(), "{topic}");
-        if let Some(k) = (0..over_dds.len()).find(|&k| over_dds[k] != in_process[k]) {
-            panic!("{topic}: message {k} differs between the lockstep bag and simulate --out");
-        }
-    }
+    assert_gimbal_topics_equal(bag.as_ref(), &sim_bag, 7000);
 }
 
 /// The same over DDS with everything the suite can run: per axis and in 3-D (pointed 45°
@@ -216,18 +205,24 @@ fn lockstep_with_isolator_pointing_loop_tracker_and_feedforward_equals_the_simul
             sim_bag.as_os_str(),
             "--json".as_ref(),
         ]);
-        for topic in [
-            "/gimbal/gyro",
-            "/gimbal/joint_states",
-            "/gimbal/effort_command",
-            "/gimbal/los_error",
-        ] {
-            let (over_dds, in_process) = (payloads(bag.as_ref(), topic), payloads(&sim_bag, topic));
-            assert_eq!(over_dds.len(), 3000, "{file} {topic}");
-            assert_eq!(over_dds.len(), in_process.len(), "{file} {topic}");
-            if let Some(k) = (0..over_dds.len()).find(|&k| over_dds[k] != in_process[k]) {
-                panic!("{file} {topic}: message {k} differs from simulate --out");
-            }
+        assert_gimbal_topics_equal(bag.as_ref(), &sim_bag, 3000);
+    }
+}
+
+/// The lockstep `bag` holds `periods` messages on each gimbal topic, each byte for byte the one
+/// `simulate --out` wrote to `sim_bag`.
+fn assert_gimbal_topics_equal(bag: &std::path::Path, sim_bag: &std::path::Path, periods: usize) {
+    for topic in [
+        "/gimbal/gyro",
+        "/gimbal/joint_states",
+        "/gimbal/effort_command",
+        "/gimbal/los_error",
+    ] {
+        let (over_dds, in_process) = (payloads(bag, topic), payloads(sim_bag, topic));
+        assert_eq!(over_dds.len(), periods, "{}: {topic}", bag.display());
+        assert_eq!(over_dds.len(), in_process.len(), "{topic}");
+        if let Some(k) = (0..over_dds.len()).find(|&k| over_dds[k] != in_process[k]) {
+            panic!("{topic}: message {k} differs between the lockstep bag and simulate --out");
         }
     }
 }
