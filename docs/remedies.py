@@ -53,6 +53,14 @@ def friction_ff(text, scale):
     return text.rstrip("\n") + "\n" + block
 
 
+def base_rate_ff(text, scale):
+    """Friction feedforward on the gyros' relative rate (payload gyro less the drone's IMU)."""
+    block = (f"  remedies:\n    base_rate_feedforward:\n      coulomb_nm: {scale * TRUE_COULOMB_NM}\n"
+             f"      viscous_nm_s_per_rad: {scale * TRUE_VISCOUS}\n      smoothing_rad_s: 0.002\n")
+    text = text.replace("tilt:\n  base_axis: pitch", block + "tilt:\n  base_axis: pitch")
+    return text.rstrip("\n") + "\n" + block
+
+
 def isolator(text, hz=5.0, damping=0.5):
     return text.replace("pan:\n  base_axis: yaw",
                         f"isolator:\n  natural_hz: {hz}\n  damping: {damping}\npan:\n  base_axis: yaw")
@@ -72,6 +80,9 @@ VARIANTS = [
     ("friction feedforward, true model", lambda t: friction_ff(t, 1.0), True),
     ("friction feedforward, model -30 %", lambda t: friction_ff(t, 0.7), True),
     ("friction feedforward, model +30 %", lambda t: friction_ff(t, 1.3), True),
+    ("base-rate feedforward, true model", lambda t: base_rate_ff(t, 1.0), True),
+    ("base-rate feedforward, model -30 %", lambda t: base_rate_ff(t, 0.7), True),
+    ("base-rate feedforward, model +30 %", lambda t: base_rate_ff(t, 1.3), True),
     ("isolator 5 Hz, damping 0.5", isolator, True),
     ("2 kHz loop, kp x1.8", lambda t: loop_rate(t, 2000.0, 1.8), True),
     ("4 kHz loop, kp x3", lambda t: loop_rate(t, 4000.0, 3.0), True),
@@ -79,6 +90,8 @@ VARIANTS = [
     ("4 kHz, kp x3 + feedforward, true model (paper_remedies.yaml)",
      lambda t: friction_ff(loop_rate(t, 4000.0, 3.0), 1.0), True),
     ("4 kHz, kp x3 + feedforward +30 %", lambda t: friction_ff(loop_rate(t, 4000.0, 3.0), 1.3), True),
+    ("4 kHz, kp x3 + base-rate feedforward +30 %",
+     lambda t: base_rate_ff(loop_rate(t, 4000.0, 3.0), 1.3), True),
     ("paper.yaml as shipped (5 Hz pointing loop)", lambda t: t, False),
     ("pointing loop + 4 kHz, kp x3 + feedforward +30 %",
      lambda t: friction_ff(loop_rate(t, 4000.0, 3.0), 1.3), False),

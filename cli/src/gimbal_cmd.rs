@@ -415,6 +415,9 @@ fn remedies_on(cfg: &eots_core::gimbal_config::GimbalConfig) -> Vec<&'static str
             }
         }
     }
+    if cfg.isolator.is_some() {
+        on.push("isolator");
+    }
     on
 }
 

@@ -258,14 +258,11 @@ impl GimbalConfig {
     }
 
     /// The linear loop of `axis` the margins are taken on. A friction feedforward's viscous
-    /// term pushes with the bearing's relative rate, so the plant's damping is the true viscous
+    /// term (either kind) pushes with the bearing's relative rate, so the plant's damping is the true viscous
     /// friction less the model's (negative, an unstable plant, when the model overestimates it).
     pub fn loop_model(&self, axis: GimbalAxis) -> LoopModel {
         let a = self.axis(axis);
-        let fed_forward = a
-            .remedies
-            .friction_compensation
-            .map_or(0.0, |f| f.viscous_nm_s_per_rad);
+        let fed_forward = a.remedies.fed_forward_viscous_nm_s_per_rad();
         LoopModel {
             inertia_kg_m2: a.plant.inertia_kg_m2,
             viscous_nm_s_per_rad: a.plant.friction.viscous_nm_s_per_rad - fed_forward,
@@ -497,6 +494,12 @@ impl GimbalConfig {
                 non_negative(&g("viscous_nm_s_per_rad"), fc.viscous_nm_s_per_rad)?;
                 positive(&g("smoothing_rad_s"), fc.smoothing_rad_s)?;
                 non_negative(&g("encoder_resolution_rad"), fc.encoder_resolution_rad)?;
+            }
+            if let Some(b) = &a.remedies.base_rate_feedforward {
+                let g = |name: &str| f(&format!("remedies.base_rate_feedforward.{name}"));
+                non_negative(&g("coulomb_nm"), b.coulomb_nm)?;
+                non_negative(&g("viscous_nm_s_per_rad"), b.viscous_nm_s_per_rad)?;
+                positive(&g("smoothing_rad_s"), b.smoothing_rad_s)?;
             }
             let c = &a.controller;
             positive(&f("controller.kp_nm_s_per_rad"), c.kp_nm_s_per_rad)?;

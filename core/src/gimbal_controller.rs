@@ -19,7 +19,7 @@ use crate::kinematics::{
 };
 use crate::pointing::{AxisPointing, InsError, PointingLoopConfig, TrackerFrame};
 use crate::rate_loop::DiscreteRateController;
-use crate::remedies::FrictionCompensator;
+use crate::remedies::{BaseRateFeedforward, FrictionCompensator};
 use crate::series::BodyAxis;
 use crate::simulate::AxisLoop;
 use crate::streams;
@@ -29,6 +29,7 @@ use crate::streams;
 pub struct AxisController {
     rate: DiscreteRateController,
     friction: Option<FrictionCompensator>,
+    base_rate: Option<BaseRateFeedforward>,
     torque_limit_nm: f64,
 }
 
@@ -40,18 +41,23 @@ impl AxisController {
                 .remedies
                 .friction_compensation
                 .map(|m| FrictionCompensator::new(m, loop_rate_hz)),
+            base_rate: axis.remedies.base_rate_feedforward,
             torque_limit_nm: axis.torque_limit_nm,
         }
     }
 
-    /// The torque for a period whose rate error is `rate_error_rad_s` and whose encoder reads
-    /// `joint_rad`, N·m: the rate loop's command plus the friction feedforward, within the limit
-    /// (the command alone already is).
-    pub fn command(&mut self, rate_error_rad_s: f64, joint_rad: f64) -> f64 {
+    /// The torque for a period whose rate error is `rate_error_rad_s`, whose encoder reads
+    /// `joint_rad` and whose gyros give the bearing's relative rate `relative_rad_s` (the payload
+    /// gyro less the drone's IMU), N·m: the rate loop's command plus the feedforwards, within the
+    /// limit (the command alone already is).
+    pub fn command(&mut self, rate_error_rad_s: f64, joint_rad: f64, relative_rad_s: f64) -> f64 {
         let command_nm = self.rate.update(rate_error_rad_s);
-        match self.friction.as_mut() {
-            Some(f) => (command_nm + f.torque_nm(joint_rad))
-                .clamp(-self.torque_limit_nm, self.torque_limit_nm),
+        let mut fed = self.friction.as_mut().map(|f| f.torque_nm(joint_rad));
+        if let Some(b) = &self.base_rate {
+            fed = Some(fed.unwrap_or(0.0) + b.torque_nm(relative_rad_s));
+        }
+        match fed {
+            Some(t) => (command_nm + t).clamp(-self.torque_limit_nm, self.torque_limit_nm),
             None => command_nm,
         }
     }
@@ -96,6 +102,9 @@ pub struct PeriodInput<'a> {
     pub attitude: BaseAttitude,
     /// Tracker frames delivered for this period, [pan, tilt].
     pub frames: [&'a [TrackerFrame]; 2],
+    /// The drone's body rate at the period's start, [roll, pitch, yaw] rad/s (the base-rate
+    /// feedforward's input; zeros where the controller reads none).
+    pub drone_rate_rad_s: [f64; 3],
     /// A rate both loops follow on top of the pointing loop's, [pan, tilt] rad/s (the node's
     /// rate command topic; 0 in a simulation).
     pub rate_target_rad_s: [f64; 2],
@@ -201,11 +210,28 @@ impl GimbalController {
         let measured = self.loop_rates(input.gyro_rad_s, input.joints_rad);
         let held = self.pointing_rates(input);
         let j = input.joints_rad;
+        let bearing = self.bearing_rates(input.drone_rate_rad_s, j);
         [0, 1].map(|i| {
             let setpoint = (held[i] + input.rate_target_rad_s[i])
                 .clamp(-self.max_rate_rad_s, self.max_rate_rad_s);
-            self.axes[i].command(input.ramp * (setpoint - measured[i]), j[i])
+            self.axes[i].command(
+                input.ramp * (setpoint - measured[i]),
+                j[i],
+                measured[i] - bearing[i],
+            )
         })
+    }
+
+    /// The drone's rate about each bearing, [pan, tilt] rad/s: per axis its base axis; in 3-D
+    /// yaw for pan, the pan frame's y for tilt.
+    fn bearing_rates(&self, drone: [f64; 3], joints_rad: [f64; 2]) -> [f64; 2] {
+        match self.geometry {
+            Geometry::PerAxis { base_axes } => base_axes.map(|b| drone[b.index()]),
+            Geometry::ThreeD { .. } => {
+                let (sin_p, cos_p) = joints_rad[0].sin_cos();
+                [drone[2], -sin_p * drone[0] + cos_p * drone[1]]
+            }
+        }
     }
 
     /// The pointing loop's rate commands, [pan, tilt] rad/s in the loops' units (0 without it).

@@ -331,6 +331,7 @@ pub fn simulate_gimbal(
             gyro_rad_s: s.gyro_rad_s,
             joints_rad,
             attitude: BaseAttitude::ThreeD(drone_now),
+            drone_rate_rad_s: [drone.roll[i0], drone.pitch[i0], drone.yaw[i0]],
             frames: [&frames[0], &frames[1]],
             rate_target_rad_s: [0.0; 2],
             ramp: 1.0,

@@ -6,6 +6,10 @@
 //!   smoothed Coulomb term plus viscous), fed forward into the motor torque. Coulomb friction
 //!   reversing with the drone's vibration is most of the jitter of the paper gimbal, and it
 //!   acts at and above the crossover, where the loop cannot reject it.
+//! - [`BaseRateFeedforward`]: the same friction model on the relative rate the gyros give, the
+//!   payload gyro's rate less the drone's rate about the bearing from `disturbance/imu`: no
+//!   encoder quantization and no differencing lag, but the drone's IMU is on the drone, so an
+//!   isolator's deflection (and the drone IMU's own error) enters it.
 
 use serde::{Deserialize, Serialize};
 
@@ -15,6 +19,8 @@ use serde::{Deserialize, Serialize};
 pub struct AxisRemedies {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction_compensation: Option<FrictionCompensation>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_rate_feedforward: Option<BaseRateFeedforward>,
 }
 
 impl AxisRemedies {
@@ -24,7 +30,40 @@ impl AxisRemedies {
         if self.friction_compensation.is_some() {
             on.push("friction_compensation");
         }
+        if self.base_rate_feedforward.is_some() {
+            on.push("base_rate_feedforward");
+        }
         on
+    }
+
+    /// The viscous friction the feedforwards push with (the loop's damping less this is what
+    /// the margins see), N·m·s/rad.
+    pub fn fed_forward_viscous_nm_s_per_rad(&self) -> f64 {
+        self.friction_compensation
+            .map_or(0.0, |f| f.viscous_nm_s_per_rad)
+            + self
+                .base_rate_feedforward
+                .map_or(0.0, |f| f.viscous_nm_s_per_rad)
+    }
+}
+
+/// Friction feedforward from the gyros: `T_ff = F_c · tanh(ω̂ / ω_s) + c · ω̂` with `ω̂` the
+/// payload gyro's rate (the rate the loop holds) less the drone's rate about the bearing, both
+/// at the period's start. The model is the user's, not the plant's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseRateFeedforward {
+    pub coulomb_nm: f64,
+    pub viscous_nm_s_per_rad: f64,
+    /// The rate over which the Coulomb term turns from −F_c to +F_c, rad/s.
+    pub smoothing_rad_s: f64,
+}
+
+impl BaseRateFeedforward {
+    /// The feedforward torque for the relative rate `relative_rad_s`, N·m.
+    pub fn torque_nm(&self, relative_rad_s: f64) -> f64 {
+        self.coulomb_nm * (relative_rad_s / self.smoothing_rad_s).tanh()
+            + self.viscous_nm_s_per_rad * relative_rad_s
     }
 }
 
@@ -156,5 +195,53 @@ mod tests {
         );
         q.torque_nm(0.0);
         assert_eq!(q.torque_nm(0.0004), 0.0);
+    }
+
+    /// The base-rate feedforward (gyro less the drone's rate) on the ideal-gyro paper gimbal
+    /// takes out more of the Coulomb jitter than the encoder's (30 s: pan 8.29 → 3.6, tilt
+    /// 23.74 → 10.0 µrad; docs/remedies.md over 10 seeds), and its viscous term is in the margin
+    /// model.
+    #[test]
+    fn base_rate_feedforward_takes_out_more_than_the_encoders() {
+        let mut cfg =
+            GimbalConfig::from_yaml(include_str!("../../launch_configs/paper.yaml")).unwrap();
+        cfg.simulation.duration_s = 30.0;
+        cfg.pointing_loop = None;
+        for axis in GimbalAxis::ALL {
+            cfg.axis_mut(axis).gyro.noise_density_rad_s_sqrt_hz = 0.0;
+        }
+        let jitter = |cfg: &GimbalConfig| -> Vec<f64> {
+            run(cfg, &paper_profile())
+                .unwrap()
+                .iter()
+                .map(|r| r.summary.los_jitter_urad)
+                .collect()
+        };
+        let plain = jitter(&cfg);
+        let encoder = paper_compensated(1.0);
+        let before = cfg.loop_model(GimbalAxis::Tilt).viscous_nm_s_per_rad;
+        for axis in GimbalAxis::ALL {
+            let a = cfg.axis_mut(axis);
+            a.remedies.base_rate_feedforward = Some(BaseRateFeedforward {
+                coulomb_nm: a.plant.friction.coulomb_nm,
+                viscous_nm_s_per_rad: a.plant.friction.viscous_nm_s_per_rad,
+                smoothing_rad_s: 0.002,
+            });
+        }
+        assert_eq!(
+            cfg.loop_model(GimbalAxis::Tilt).viscous_nm_s_per_rad,
+            before - 0.0017
+        );
+        let gyros = jitter(&cfg);
+        for i in 0..2 {
+            println!(
+                "axis {i}: {:.2} µrad plain, {:.2} encoder feedforward, {:.2} base-rate feedforward",
+                plain[i], encoder[i], gyros[i]
+            );
+            assert!(
+                gyros[i] < encoder[i] && gyros[i] < 0.5 * plain[i],
+                "axis {i}"
+            );
+        }
     }
 }

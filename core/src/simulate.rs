@@ -378,7 +378,11 @@ pub fn simulate_axis_pointed(
                 drone_angle_rad += trapezoid_step(w[0], w[1], dt_plant);
             }
         }
-        let command = controller.command(setpoint - measured, joint_rad);
+        let command = controller.command(
+            setpoint - measured,
+            joint_rad,
+            measured - drone_rate_rad_s[k * sub],
+        );
         trace.advance(
             &mut sim,
             measured,

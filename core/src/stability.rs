@@ -23,6 +23,9 @@ pub fn loop_is_stable(axis: &AxisLoop, timing: &SimTiming) -> bool {
         f.coulomb_nm = 0.0;
         f.encoder_resolution_rad = 0.0;
     }
+    if let Some(b) = lin.remedies.base_rate_feedforward.as_mut() {
+        b.coulomb_nm = 0.0;
+    }
     let Ok(mut sim) = AxisSim::new(&lin, timing, 0.0, 0, 0) else {
         return false;
     };
@@ -34,7 +37,8 @@ pub fn loop_is_stable(axis: &AxisLoop, timing: &SimTiming) -> bool {
     for k in 0..periods {
         let kick = if k == 0 { 1.0 } else { 0.0 };
         let joint = sim.state().angle_rad - sim.base_angle_rad();
-        let command = controller.command(kick - sim.sample_gyro(), joint);
+        let measured = sim.sample_gyro();
+        let command = controller.command(kick - measured, joint, measured);
         sim.advance(command, &base);
         let r = sim.state().rate_rad_s.abs();
         if !r.is_finite() {

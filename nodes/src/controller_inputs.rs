@@ -53,6 +53,7 @@ enum Attitude {
         integrator: AttitudeIntegrator,
         last_stamp: Option<i64>,
         attitude: UnitQuaternion<f64>,
+        last_rates: [f64; 3],
     },
 }
 
@@ -85,6 +86,7 @@ impl Attitude {
                 integrator,
                 last_stamp,
                 attitude,
+                last_rates,
             } => {
                 let dt = last_stamp.map_or(0.0, |t0| step_s(t0, stamp_ns));
                 let integrated = integrator.push_after(Vector3::from(rates), dt);
@@ -95,7 +97,16 @@ impl Attitude {
                     UnitQuaternion::new_unchecked(Quaternion::new(q.w, q.x, q.y, q.z))
                 };
                 *last_stamp = Some(stamp_ns);
+                *last_rates = rates;
             }
+        }
+    }
+
+    /// The drone's body rate at the last sample, [roll, pitch, yaw] rad/s.
+    fn rates(&self) -> [f64; 3] {
+        match self {
+            Attitude::PerAxis { last, .. } => last.map_or([0.0; 3], |l| l.1),
+            Attitude::ThreeD { last_rates, .. } => *last_rates,
         }
     }
 
@@ -118,6 +129,7 @@ impl Attitude {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Needs {
     pub joints: bool,
+    /// The drone's attitude and rate (`disturbance/imu`).
     pub attitude: bool,
     /// The tracker's frame period and latency, in control periods.
     pub tracker: Option<(u64, u64)>,
@@ -137,6 +149,8 @@ impl Needs {
 pub struct Matched {
     pub joints_rad: [f64; 2],
     pub attitude: AttitudeAt,
+    /// The drone's body rate at this instant, [roll, pitch, yaw] rad/s.
+    pub drone_rate_rad_s: [f64; 3],
     /// Tracker frames arrived for this period: (exposure stamp, [pan, tilt] rad).
     pub frames: Vec<(i64, [f64; 2])>,
 }
@@ -170,6 +184,7 @@ impl PeriodInputs {
                 integrator: AttitudeIntegrator::level(1.0 / plant_rate_hz),
                 last_stamp: None,
                 attitude: UnitQuaternion::identity(),
+                last_rates: [0.0; 3],
             }
         } else {
             Attitude::PerAxis {
@@ -276,6 +291,7 @@ impl PeriodInputs {
         Some(Matched {
             joints_rad,
             attitude: self.attitude.now(),
+            drone_rate_rad_s: self.attitude.rates(),
             frames: self.frames.drain(..).collect(),
         })
     }

@@ -175,10 +175,13 @@ fn run() -> Result<(), NodeError> {
     let effort_sub = if node.use_sim_time() {
         None
     } else {
+        // As deep as the writer's history: an analyzer that falls a second behind (a busy host,
+        // the loop under SCHED_FIFO beside it) must find every command's send time when it
+        // catches up, not a gap its own queue made (1000 deep here read as "the loop was open").
         Some(node.subscription::<Float64MultiArray>(
             topics::EFFORT,
             Float64MultiArray::TYPE_NAME,
-            topics::reliable_reader(1000),
+            topics::reliable_reader(topics::HISTORY_DEPTH),
         )?)
     };
     let mut last_command_ns: Option<i64> = None;

@@ -182,7 +182,13 @@ fn run() -> Result<(), NodeError> {
     };
     let mut waiter = Waiter::new()?;
     waiter.watch(&mut effort_sub)?;
-    waiter.watch(&mut base_sub)?;
+    // Lockstep waits for the disturbance samples of a period; real time reads the newest at each
+    // period's start and must not wake for each of them: at the plant rate (10 kHz) those
+    // wake-ups, under SCHED_FIFO, took most of a core from the nodes beside the loop (the
+    // recorder and the analyzer fell behind and lost samples).
+    if lockstep {
+        waiter.watch(&mut base_sub)?;
+    }
     node.info(&format!(
         "{}: {} mode, {}, loop {} Hz, plant {} Hz, {}",
         loaded.name,

@@ -140,12 +140,13 @@ fn run() -> Result<(), NodeError> {
         .clone();
     let mut controller = gimbal_controller(&cfg0);
     let three_d = cfg0.kinematics.is_some();
+    let remedy_on = |on: fn(&eots_core::remedies::AxisRemedies) -> bool| {
+        GimbalAxis::ALL.iter().any(|&a| on(&cfg0.axis(a).remedies))
+    };
     let needs = Needs {
-        joints: controller.has_pointing_loop()
-            || GimbalAxis::ALL
-                .iter()
-                .any(|&a| cfg0.axis(a).remedies.friction_compensation.is_some()),
-        attitude: controller.has_pointing_loop(),
+        joints: controller.has_pointing_loop() || remedy_on(|r| r.friction_compensation.is_some()),
+        attitude: controller.has_pointing_loop()
+            || remedy_on(|r| r.base_rate_feedforward.is_some()),
         tracker: cfg0
             .pointing_loop
             .and_then(|p| p.tracker)
@@ -249,10 +250,9 @@ fn run() -> Result<(), NodeError> {
             ),
             None => String::new(),
         },
-        if needs.joints && !controller.has_pointing_loop() {
-            "; friction feedforward"
-        } else {
-            ""
+        {
+            let on = remedy_on(|r| !r.names().is_empty());
+            if on { "; feedforward remedies on" } else { "" }
         }
     ));
 
@@ -499,6 +499,7 @@ fn run() -> Result<(), NodeError> {
                     AttitudeAt::ThreeD(q) => BaseAttitude::ThreeD(q),
                 },
                 frames: [&frames[0], &frames[1]],
+                drone_rate_rad_s: matched.drone_rate_rad_s,
                 rate_target_rad_s: target,
                 ramp,
             });
