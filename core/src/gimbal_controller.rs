@@ -16,6 +16,7 @@ use crate::controller::RateController;
 use crate::gimbal_config::GimbalAxis;
 use crate::kinematics::{
     AzEl, JointAngles, LosError, level_los, line_of_sight, payload_attitude, secant_pan_rate,
+    tilt_bearing_rate,
 };
 use crate::pointing::{AxisPointing, InsError, PointingLoopConfig, TrackerFrame};
 use crate::rate_loop::DiscreteRateController;
@@ -229,7 +230,10 @@ impl GimbalController {
             Geometry::PerAxis { base_axes } => base_axes.map(|b| drone[b.index()]),
             Geometry::ThreeD { .. } => {
                 let (sin_p, cos_p) = joints_rad[0].sin_cos();
-                [drone[2], -sin_p * drone[0] + cos_p * drone[1]]
+                [
+                    drone[2],
+                    tilt_bearing_rate(sin_p, cos_p, drone[0], drone[1]),
+                ]
             }
         }
     }

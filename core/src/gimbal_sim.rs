@@ -23,7 +23,7 @@ use crate::gimbal_controller::{BaseAttitude, Geometry, GimbalController, PeriodI
 use crate::isolator::{Isolator, IsolatorConfig};
 use crate::kinematics::{
     AttitudeIntegrator, AzEl, JointAngles, LosError, base_coupling, level_los, line_of_sight,
-    payload_attitude,
+    payload_attitude, tilt_bearing_rate,
 };
 use crate::pointing::{PointingLoopConfig, TrackerCamera, TrackerFrame};
 use crate::simulate::{AxisLoop, AxisSim, AxisTrace, SimError, SimTiming};
@@ -237,12 +237,6 @@ impl GimbalPlant {
         }
         self.base_now = base.at(sub);
     }
-}
-
-/// The base's rate about the tilt bearing (the pan frame's y) at a pan angle of sine `sin_p`
-/// and cosine `cos_p`, rad/s.
-fn tilt_bearing_rate(sin_p: f64, cos_p: f64, roll_rad_s: f64, pitch_rad_s: f64) -> f64 {
-    -sin_p * roll_rad_s + cos_p * pitch_rad_s
 }
 
 /// The simulated tracker of both axes (pan: cross-elevation, tilt: depression), when the

@@ -73,6 +73,13 @@ pub fn base_coupling(base_rate_body: &Vector3<f64>, pan_rad: f64) -> BaseCouplin
     }
 }
 
+/// The base's rate about the tilt bearing (the pan frame's y) at a pan angle of sine `sin_p`
+/// and cosine `cos_p`, rad/s: [`base_coupling`]'s `tilt_axis_rad_s` written out, for the loops
+/// that take it at every plant step (the plant, the base-rate feedforward) with one `sin_cos`.
+pub fn tilt_bearing_rate(sin_p: f64, cos_p: f64, roll_rad_s: f64, pitch_rad_s: f64) -> f64 {
+    -sin_p * roll_rad_s + cos_p * pitch_rad_s
+}
+
 /// What the pan loop measures: the cross-elevation gyro (`payload_rate().z`) over `cos θ`, the
 /// usual secant correction that makes the loop gain independent of the tilt angle. Equals the
 /// inertial rate about the pan axis plus `tan θ` times the pan frame's x rate.
