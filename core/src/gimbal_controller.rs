@@ -129,6 +129,12 @@ pub struct GimbalController {
     pointing: Option<Pointing>,
     /// The LOS the pointing loop holds (at first where the gimbal points at t = 0).
     commanded: AzEl,
+    /// Per axis: the LOS angle the encoders and the INS gave at this controller's first period,
+    /// which the command is taken from. The INS angle about an axis is integrated from where
+    /// the controller began to read it, so a controller that (re)starts next to a running loop
+    /// holds the LOS where it finds it instead of slewing by the drone's angle until then. (0
+    /// from the first period of a run: the gimbal at rest where it points.)
+    per_axis_origin: Option<[f64; 2]>,
     /// The most rate either loop is asked to follow, rad/s (a far LOS command slews at this).
     max_rate_rad_s: f64,
 }
@@ -161,6 +167,7 @@ impl GimbalController {
             geometry,
             pointing,
             commanded,
+            per_axis_origin: None,
             max_rate_rad_s: f64::INFINITY,
         }
     }
@@ -175,7 +182,8 @@ impl GimbalController {
     }
 
     /// The LOS the pointing loop holds: azimuth left of the world's x, elevation up (per axis:
-    /// the pan LOS angle and minus the tilt LOS angle, each from where it was at t = 0).
+    /// the pan LOS angle and minus the tilt LOS angle, each from where it was at this
+    /// controller's first period: t = 0 in a run it starts with).
     pub fn commanded(&self) -> AzEl {
         self.commanded
     }
@@ -246,8 +254,15 @@ impl GimbalController {
         let k = input.k;
         match (self.geometry, input.attitude) {
             (Geometry::PerAxis { .. }, BaseAttitude::PerAxis(base)) => {
-                // The LOS angle the encoder and the INS give, from the commanded one.
-                let commanded = [self.commanded.azimuth_rad, -self.commanded.elevation_rad];
+                // The LOS angle the encoder and the INS give, from the commanded one (without
+                // the INS error model's share: it is not the reading's).
+                let origin = *self
+                    .per_axis_origin
+                    .get_or_insert([0, 1].map(|i| input.joints_rad[i] + base[i]));
+                let commanded = [
+                    origin[0] + self.commanded.azimuth_rad,
+                    origin[1] - self.commanded.elevation_rad,
+                ];
                 [0, 1].map(|i| {
                     let estimate = per_axis_estimate(
                         input.joints_rad[i],
@@ -293,4 +308,67 @@ pub(crate) fn per_axis_estimate(
     commanded_rad: f64,
 ) -> f64 {
     joint_rad + (base_angle_rad + ins_error_rad) - commanded_rad
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gimbal_config::GimbalConfig;
+    use crate::pointing::InsModel;
+
+    #[test]
+    fn a_per_axis_controller_that_starts_late_holds_the_los_where_it_finds_it() {
+        let mut cfg =
+            GimbalConfig::from_yaml(include_str!("../../launch_configs/paper.yaml")).unwrap();
+        let p = cfg.pointing_loop.as_mut().unwrap();
+        p.ins = InsModel {
+            attitude_noise_rad: 0.0,
+            drift_rad_s: 0.0,
+            ..p.ins
+        };
+        let loops = GimbalAxis::ALL.map(|a| cfg.axis_loop(a));
+        let geometry = Geometry::PerAxis {
+            base_axes: [BodyAxis::Yaw, BodyAxis::Pitch],
+        };
+        let controller = || {
+            GimbalController::new(
+                [&loops[0], &loops[1]],
+                cfg.loop_rate_hz,
+                geometry,
+                cfg.pointing_loop.as_ref(),
+                1,
+            )
+        };
+        // The drone turned 20 mrad about yaw and -15 about pitch before this controller began
+        // reading its INS; the rate loops held the LOS, so the encoders read the opposite.
+        let input = |k: u64, base: [f64; 2]| PeriodInput {
+            k,
+            gyro_rad_s: [0.0; 2],
+            joints_rad: [-0.020, 0.015],
+            attitude: BaseAttitude::PerAxis(base),
+            frames: [&[], &[]],
+            drone_rate_rad_s: [0.0; 3],
+            rate_target_rad_s: [0.0; 2],
+            ramp: 1.0,
+        };
+        let mut late = controller();
+        let first = late.command(&input(0, [0.0; 2]));
+        let mut at_rest = controller();
+        let still = at_rest.command(&PeriodInput {
+            joints_rad: [0.0; 2],
+            ..input(0, [0.0; 2])
+        });
+        assert_eq!(
+            first, still,
+            "no slew toward where the LOS was before it began"
+        );
+        // Later the INS says the drone turned a further 1 mrad about yaw with the encoder
+        // unchanged: the LOS moved 1 mrad, and the loop drives it back (a negative rate).
+        let moved = late.command(&input(1, [0.001, 0.0]));
+        let held = at_rest.command(&PeriodInput {
+            joints_rad: [0.0; 2],
+            ..input(1, [0.0; 2])
+        });
+        assert!(moved[0] < held[0] - 1e-6, "{moved:?} vs {held:?}");
+    }
 }

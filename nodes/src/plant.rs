@@ -98,6 +98,65 @@ impl BaseBuffer {
     }
 }
 
+/// The drone's body rate on the wall clock, as the disturbance source stamped it: a real-time
+/// plant samples it where its own period falls, a little behind the newest sample, so that the
+/// base it simulates turns as the source's drone did and by as much (a plant that took the
+/// newest sample each period would turn its base by another angle than the INS integrates:
+/// the pointing loop's estimate would then be off by the difference).
+#[derive(Debug, Clone, Default)]
+pub struct BaseFollower {
+    /// (stamp ns, [roll, pitch, yaw] rad/s), in stamp order.
+    samples: VecDeque<(i64, [f64; 3])>,
+}
+
+impl BaseFollower {
+    /// A sample arrived; one not after the newest is ignored (the stamp guard has judged it).
+    pub fn push(&mut self, stamp_ns: i64, rates: [f64; 3]) {
+        if self.samples.back().is_none_or(|(t, _)| *t < stamp_ns) {
+            self.samples.push_back((stamp_ns, rates));
+        }
+    }
+
+    /// The stream went silent: the base is still from now on, until the next sample.
+    pub fn still(&mut self) {
+        self.samples.clear();
+    }
+
+    pub fn newest_ns(&self) -> Option<i64> {
+        self.samples.back().map(|s| s.0)
+    }
+
+    /// The rate at `t_ns`: linear between the samples around it, the newest held after them,
+    /// zero before the first (the drone at rest before its stream began).
+    fn at(&self, t_ns: i64) -> [f64; 3] {
+        let i = self.samples.partition_point(|(t, _)| *t <= t_ns);
+        match (
+            i.checked_sub(1).map(|j| self.samples[j]),
+            self.samples.get(i),
+        ) {
+            (None, _) => [0.0; 3],
+            (Some((_, w)), None) => w,
+            (Some((t0, w0)), Some(&(t1, w1))) => {
+                let f = (t_ns - t0) as f64 / (t1 - t0) as f64;
+                [0, 1, 2].map(|j| w0[j] + (w1[j] - w0[j]) * f)
+            }
+        }
+    }
+
+    /// The rate at `from_ns + j * step_ns` for `j` in `0..=steps` (a period's span), and forgets
+    /// the samples before `from_ns` but the one it starts from.
+    pub fn span(&mut self, from_ns: i64, step_ns: f64, steps: usize) -> Vec<[f64; 3]> {
+        let span = (0..=steps)
+            .map(|j| self.at(from_ns + (j as f64 * step_ns).round() as i64))
+            .collect();
+        let end = from_ns + (steps as f64 * step_ns).round() as i64;
+        while self.samples.len() > 1 && self.samples[1].0 <= end {
+            self.samples.pop_front();
+        }
+        span
+    }
+}
+
 /// The simulated gimbal the plant node runs: each axis on its own base axis, or both in 3-D
 /// (the config's `kinematics`); with the tracker camera when the pointing loop has one.
 #[derive(Debug, Clone)]
@@ -449,6 +508,27 @@ mod tests {
         b.drop_before(2);
         assert_eq!(b.first, 2);
         assert_eq!(b.span(2, 3).map(|v| v.len()), Some(2));
+    }
+
+    #[test]
+    fn the_base_follower_turns_the_base_as_the_stamps_say_whatever_the_period_grid() {
+        // The source's 10 kHz samples of a ramp, and a plant grid 37 µs off theirs.
+        let mut f = BaseFollower::default();
+        assert_eq!(f.span(0, 100_000.0, 2), vec![[0.0; 3]; 3], "at rest before");
+        for n in 0..=30 {
+            f.push(n * 100_000, [0.0, 0.0, n as f64]);
+        }
+        f.push(2_000_000, [9.0; 3]); // already had: ignored
+        let span = f.span(1_037_000, 100_000.0, 10);
+        for (j, w) in span.iter().enumerate() {
+            let expected = 10.37 + j as f64;
+            assert!((w[2] - expected).abs() < 1e-12, "{j}: {w:?}");
+        }
+        // Past the newest sample it is held; after an outage the base is still.
+        assert_eq!(f.span(3_500_000, 100_000.0, 1)[1][2], 30.0);
+        f.still();
+        assert_eq!(f.newest_ns(), None);
+        assert_eq!(f.span(4_000_000, 100_000.0, 1), vec![[0.0; 3]; 2]);
     }
 
     #[test]

@@ -9,7 +9,9 @@ measured against a fault-free run of the same launch config made in this module:
 (e) a full disk: the recording stops with one line, stabilization runs to the end, and the run
     report is complete or the run fails loudly;
 (f) `eots identify --live` SIGKILLed mid-experiment on a gimbal it did not start: its nodes stop,
-    the last command is zero torque, the bag is finished.
+    the last command is zero torque, the bag is finished;
+(g) the shipped paper.yaml, whose pointing loop holds the LOS from the encoders and the INS: in
+    real time as well as `eots simulate` does, and through a controller restart without a slew.
 
 Every run lasts long enough after its fault to see a stall that starts late: a dead reliable
 reader used to stall the gyro 8.2 s after the kill, until its lease expired (20 s for rclpy,
@@ -46,12 +48,12 @@ FAULT_AT_S = 7.0
 SETTLE_S = 5.0
 
 
-def launch_config(tmp, *, recorder_restart=False, bag_dir=None):
-    """The repository's real-time launch config on the delay-tolerant gimbal, the loop nodes
-    under SCHED_FIFO (as on a gimbal computer), optionally a restartable recorder and a bag
-    folder of its own."""
+def launch_config(tmp, *, recorder_restart=False, bag_dir=None, gimbal_config=ROBUST_CONFIG):
+    """The repository's real-time launch config on the delay-tolerant gimbal (or
+    `gimbal_config`), the loop nodes under SCHED_FIFO (as on a gimbal computer), optionally a
+    restartable recorder and a bag folder of its own."""
     text = (ROOT / "launch_configs" / "realtime_launch.yaml").read_text()
-    text = text.replace("gimbal_config: paper.yaml", f"gimbal_config: {ROBUST_CONFIG}")
+    text = text.replace("gimbal_config: paper.yaml", f"gimbal_config: {gimbal_config}")
     for exe in ("stabilization_controller", "gimbal_plant"):
         old = f"  - executable: {exe}\n    restart: on-failure\n    max_restarts: 3\n"
         assert old in text, exe
@@ -750,3 +752,80 @@ def test_f_killed_identify_live_leaves_the_gimbal_at_zero_torque(tmp_path, ros_d
     result = json.loads((tmp_path / "id_logs" / "identifier.json").read_text())
     assert "stopped by a signal during sine test" in result["aborted"]["reason"], result
     assert not (tmp_path / "id.yaml").exists()
+
+
+# ---- (g) ----
+
+def windowed_error_urad(times, values, t_from, t_to, window_s=1.0):
+    """RMS of the LOS error itself (about zero: with a pointing loop the whole error counts) in
+    each `window_s` window of [t_from, t_to], µrad."""
+    t = np.asarray(times)
+    v = np.asarray(values)
+    out = []
+    a = t_from
+    while a + window_s <= t_to:
+        sel = (t >= a) & (t < a + window_s)
+        if sel.sum() > 0.5 * window_s * 1000:
+            out.append(float(np.sqrt(np.mean(v[sel] ** 2)) * 1e6))
+        a += window_s
+    return out
+
+
+def test_g_the_pointing_loop_holds_the_los_in_real_time_and_through_a_restart(tmp_path,
+                                                                              ros_domain_id):
+    # What `eots simulate` gives for the shipped config: the whole pointing error per axis.
+    sim = json.loads(subprocess.run(
+        [str(eots_bin()), "simulate", "--config", str(ROOT / "launch_configs" / "paper.yaml"),
+         "--duration", "10", "--json"], check=True, capture_output=True, text=True).stdout)
+    expected = {a: sim["axes"][a]["los_rms_urad"] for a in ("pan", "tilt")}
+    kill_at_s = 14.0
+    run = Launch(launch_config(tmp_path, gimbal_config=ROOT / "launch_configs" / "paper.yaml"),
+                 tmp_path / "runs",
+                 ros_domain_id, duration_s=26.0)
+    run.sleep_until(kill_at_s)
+    killed = run.kill_child("stabilization_c") - run.t0
+    rc, report, stderr = run.finish(timeout=26.0 + 90)
+    assert report is not None, stderr[-4000:]
+    assert report["summary"]["pointing_loop"] is True, report["summary"]
+    files, _ = bag_files(report)
+    los = decoded(files, "/gimbal/los_error")
+    lt = np.asarray([t - run.t0 for t, _ in los])
+    plant = json.loads((pathlib.Path(report["run_dir"]) / "gimbal_plant.stats.0.json").read_text())
+    outage = [o for o in plant["outages"] if o["stream"] == "effort_command"
+              and o["at_unix_s"] - run.t0 > killed - 0.1]
+    assert outage and outage[0]["lasted_s"] is not None, plant["outages"]
+    restarted = outage[0]["at_unix_s"] + outage[0]["lasted_s"] - run.t0
+    gyro = decoded(files, "/gimbal/gyro")
+    # The payload's rate after the restart: a controller that took the INS angle it began
+    # integrating at its restart as the drone's angle since t = 0 slewed the LOS by that angle.
+    after = [max(abs(m.angular_velocity.z), abs(m.angular_velocity.y))
+             for t, m in gyro if t - run.t0 > restarted]
+    before = [max(abs(m.angular_velocity.z), abs(m.angular_velocity.y))
+              for t, m in gyro if SETTLE_S < t - run.t0 < killed]
+    figures = {}
+    for axis in ("pan", "tilt"):
+        v = np.asarray([getattr(m, f"{axis}_rad") for _, m in los])
+        fault_free = windowed_error_urad(lt, v, SETTLE_S, killed - 0.5)
+        held = (lt > restarted + 1.0) & (lt < 25.0)
+        steady = v[held] - v[held].mean()
+        figures[axis] = {
+            "median_1s_error_urad": float(np.median(fault_free)),
+            "mean_urad": float(v[(lt > SETTLE_S) & (lt < killed - 0.5)].mean() * 1e6),
+            "after_restart_rms_about_its_mean_urad": float(np.sqrt(np.mean(steady ** 2)) * 1e6),
+        }
+    print(f"\nreal-time pointing loop (paper.yaml): {figures}; `eots simulate` whole error "
+          f"{expected} µrad; controller killed at {killed:.2f} s, back at {restarted:.2f} s; "
+          f"largest payload rate before {max(before):.4f}, after {max(after):.4f} rad/s")
+    for axis, f in figures.items():
+        # As the simulation: the plant's base turns by the stamped rates the INS integrates.
+        # Measured: median 1.0-1.06x the simulation's, mean within 1.1 µrad (3 runs); before
+        # the plant followed the stamps, 391 / 3285 µrad whole error (mean 259 / 3203), and a
+        # source whose first samples came late left a 14 / 44 µrad mean.
+        assert f["median_1s_error_urad"] <= 1.25 * expected[axis], (axis, f, expected)
+        assert abs(f["mean_urad"]) <= 0.25 * expected[axis], (axis, f, expected)
+        # Held where the restarted loop found it: no slow slew in progress after 1 s (measured
+        # 1.0-1.05x the simulation's whole error about its new mean).
+        assert f["after_restart_rms_about_its_mean_urad"] <= 1.5 * expected[axis], (axis, f)
+    # Measured 0.06-0.13 rad/s in the restart's transient; a restarted controller that took its
+    # INS angle for the drone's angle since t = 0 slewed the LOS 80 mrad at 1.5 rad/s.
+    assert max(after) <= 0.5, f"slewed at {max(after)} rad/s"

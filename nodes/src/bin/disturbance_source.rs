@@ -6,8 +6,10 @@
 //! - `relay`: a live topic of the drone stack, any `sensor_msgs/msg/Imu` or PX4's
 //!   `px4_msgs/msg/VehicleAngularVelocity` (FRD, turned into FLU) with PX4's best-effort QoS.
 //!
-//! With `use_sim_time` (lockstep) it publishes ahead of `/clock` by `lookahead_s`, so the plant
-//! never waits on it and it never runs away.
+//! `synth` publishes ahead of `/clock` (lockstep) or of the wall clock (real time) by
+//! `lookahead_s`, so the plant never waits on it, never runs away from it, and in real time
+//! turns its base as the stamped rates say when they say it. A replayed or relayed stream
+//! arrives after its stamps: there the real-time plant holds the newest sample.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -58,7 +60,7 @@ fn specs() -> Vec<ParamSpec> {
         params::double(
             "lookahead_s",
             0.02,
-            "sim time: publish this far ahead of /clock, s",
+            "synth: publish this far ahead of /clock (sim time) or of the wall clock (real time: a real-time plant then has the drone's rate of its coming period when that period starts), s",
         )
         .range(1e-4, 10.0),
         params::string("bag", "", "replay: flight log path"),
@@ -88,13 +90,13 @@ fn specs() -> Vec<ParamSpec> {
         params::double(
             "wait_for_reader_s",
             5.0,
-            "replay: wait this long for a matched reader before starting, s",
+            "replay, and synth in real time: wait this long for a matched reader before starting, s",
         )
         .range(0.0, 3600.0),
         params::double(
             "start_delay_s",
             0.5,
-            "replay: then wait this long, so the reader's side of the match completes too, s",
+            "replay, and synth in real time: then wait this long, so the reader's side of the match completes too and the other readers match, s",
         )
         .range(0.0, 3600.0),
         params::string(
@@ -235,11 +237,26 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     // x at t = 0 (what a pointing loop reads from an INS).
     let mut attitude = AttitudeIntegrator::level(1.0 / rate_hz);
     let lookahead_ns = (node.param_f64("lookahead_s") * 1e9) as i64;
-    let start_wall = wall_ns();
+    if !clock.is_sim() {
+        // Every reader must take the stream from its first sample: the plant's base and the
+        // controller's INS each integrate the drone's angle from there (a volatile stream
+        // gives a late reader only what comes after it matched).
+        wait_for_readers(node, out, "synthesizing");
+    }
+    // In real time each sample is published `lookahead_s` before its stamp, the first too.
+    let start_wall = wall_ns() + lookahead_ns;
     let start = Instant::now();
+    if !clock.is_sim() {
+        // The drone at rest (and level) one sample before it moves: a reader that integrates
+        // the stream (the plant's base, the controller's INS) then integrates the same first
+        // step, from rest, whatever instant its own grid puts between the two samples.
+        let at_rest = header(start_wall - stamp(1), &frame);
+        let level = attitude.push_xyzw([0.0; 3]);
+        let _ = out.publish(Imu::attitude_and_rate(at_rest, level, [0.0; 3]));
+    }
     let mut n = 0usize;
     while node.running() && last.is_none_or(|l| n <= l) {
-        // Publish everything due: up to /clock + lookahead, or up to the wall time elapsed.
+        // Publish everything due: up to /clock plus the lookahead, or the wall time elapsed.
         let due_ns = if clock.is_sim() {
             clock.now_ns().unwrap_or(0) + lookahead_ns
         } else {
@@ -268,6 +285,23 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     node.info(&format!("published {n} samples"));
     linger(node);
     Ok(())
+}
+
+/// Waits for a matched reader (`wait_for_reader_s`), then `start_delay_s`: the writer has matched
+/// the reader, the reader may not have matched the writer yet (samples it does not take before
+/// this process ends are lost with the writer's history), and the other readers started with it
+/// match meanwhile.
+fn wait_for_readers(node: &RosNode, out: &Publisher<Imu>, doing: &str) {
+    let wait = Duration::from_secs_f64(node.param_f64("wait_for_reader_s").max(0.0));
+    if !node.wait_for_subscriber(out, wait) && node.running() {
+        node.warn(&format!(
+            "no reader of {} after {wait:?}: {doing} anyway",
+            node.resolve(topics::BASE_IMU)
+        ));
+    }
+    std::thread::sleep(Duration::from_secs_f64(
+        node.param_f64("start_delay_s").max(0.0),
+    ));
 }
 
 /// Give reliable readers time to take the last samples before the writer goes away.
@@ -318,18 +352,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     };
     let looping = node.param_bool("loop");
     let recorded = node.param_string("stamps") == "recorded";
-    let wait = Duration::from_secs_f64(node.param_f64("wait_for_reader_s").max(0.0));
-    if !node.wait_for_subscriber(out, wait) && node.running() {
-        node.warn(&format!(
-            "no reader of {} after {wait:?}: replaying anyway",
-            node.resolve(topics::BASE_IMU)
-        ));
-    }
-    // The writer has matched the reader; the reader may not have matched the writer yet, and
-    // samples it does not take before this process ends are lost with the writer's history.
-    std::thread::sleep(Duration::from_secs_f64(
-        node.param_f64("start_delay_s").max(0.0),
-    ));
+    wait_for_readers(node, out, "replaying");
     node.info(&format!(
         "replaying {} ({}) from {}, {} samples, x{factor}{}",
         path,

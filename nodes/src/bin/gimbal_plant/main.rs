@@ -94,6 +94,8 @@ struct Outputs {
     tracker: Publisher<Vector3Stamped>,
     frame: String,
     loop_rate_hz: f64,
+    /// The instant of period 0, ns (0 on sim time): tracker exposures are stamped from it.
+    origin_ns: i64,
 }
 
 impl Outputs {
@@ -102,7 +104,8 @@ impl Outputs {
     /// others of its period, whatever order they arrive in).
     fn publish(&self, t_ns: i64, period: &PeriodOutputs) {
         for (exposure_k, angles) in &period.tracker_frames {
-            let exposed_ns = (*exposure_k as f64 * 1e9 / self.loop_rate_hz).round() as i64;
+            let exposed_ns =
+                self.origin_ns + (*exposure_k as f64 * 1e9 / self.loop_rate_hz).round() as i64;
             let _ = self
                 .tracker
                 .publish(tracker_error(header(exposed_ns, &self.frame), *angles));
@@ -179,6 +182,7 @@ fn run() -> Result<(), NodeError> {
             .publisher::<Vector3Stamped>(topics::TRACKER_ERROR, qos(topics::TRACKER_ERROR))?,
         frame: node.param_string("payload_frame_id"),
         loop_rate_hz: cfg.loop_rate_hz,
+        origin_ns: 0,
     };
     let mut waiter = Waiter::new()?;
     waiter.watch(&mut effort_sub)?;

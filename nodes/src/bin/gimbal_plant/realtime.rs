@@ -1,6 +1,13 @@
 //! Real time: one period per wall-clock period at the loop rate, as a gimbal on hardware. The
 //! newest command is applied; silence past the watchdog zeroes the torque (no command) or the
 //! base rate (no disturbance), and every such outage is written down as it happens.
+//!
+//! Period `k` stands for the instant `t0 + k / loop_rate` on the wall clock (its outputs are
+//! stamped so), and the base turns over it at the rates `disturbance/imu` stamped for it
+//! ([`BaseFollower`]): the drone's motion the plant simulates is the one the source published,
+//! so the controller's INS (the same stream, integrated to the gyro's stamp) agrees with the
+//! base's true angle. A period that starts late is still simulated, the ones after it back to
+//! back until the plant is on time again: a late period must not drop the base motion it spans.
 
 use std::time::{Duration, Instant};
 
@@ -8,7 +15,7 @@ use eots_msgs::std_msgs::Float64MultiArray;
 use eots_nodes::contract::axes;
 use eots_nodes::contract::reports::{Overrun, PlantStats, RealtimeStats, Stream};
 use eots_nodes::input_guard::{StampGuard, Verdict};
-use eots_nodes::plant::{CommandInbox, StreamWatch, WatchChange, quantile};
+use eots_nodes::plant::{BaseFollower, CommandInbox, StreamWatch, WatchChange, quantile};
 use eots_nodes::runtime::{BackgroundStats, NodeError, RosNode, write_stats};
 use eots_nodes::sim_time::wall_ns;
 use ros2_client::Subscription;
@@ -17,6 +24,10 @@ use crate::Plant;
 
 /// A period the plant started late by more than this is listed.
 const OVERRUN_LISTED: Duration = Duration::from_millis(5);
+
+/// Later than this, the plant no longer catches up period by period: it resumes at the wall
+/// clock and the time in between is lost (listed as an overrun).
+const MAX_CATCH_UP: Duration = Duration::from_millis(100);
 
 fn now_unix_s() -> f64 {
     wall_ns() as f64 * 1e-9
@@ -79,8 +90,8 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     let mut gimbal = crate::gimbal(cfg, [0.0; 3], Some(0))?;
     let sub = gimbal.sub_steps();
     let period = Duration::from_secs_f64(1.0 / cfg.loop_rate_hz);
-    let mut base_prev = [0.0f64; 3];
-    let mut base_latest = [0.0f64; 3];
+    let period_ns = 1e9 / cfg.loop_rate_hz;
+    let mut base = BaseFollower::default();
     let mut inbox = CommandInbox::default();
     let mut stats = RealtimeStats::default();
     let stats_writer = BackgroundStats::new(node.name())?;
@@ -89,6 +100,9 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     let mut disturbance_at = None;
     let mut guard = StampGuard::new(node.param_f64("max_stamp_jump_s"));
     let mut next = Instant::now();
+    // Period k's instant is t0_ns + k periods (+ the time lost to overruns past MAX_CATCH_UP).
+    let mut t0_ns = wall_ns();
+    out.origin_ns = t0_ns;
     let mut k = 0u64;
     let at_rest = node.param_bool("base_at_rest");
     while node.running() && (periods == 0 || k < periods) {
@@ -102,7 +116,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                 guard.admit(node, Stream::Disturbance.describe(), stamp, &v),
                 Verdict::Refuse(_)
             ) {
-                base_latest = v;
+                base.push(stamp, v);
                 disturbance_at = Some(Instant::now());
             }
         }
@@ -139,7 +153,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                 "base rate taken as zero",
             )
         {
-            base_latest = [0.0; 3];
+            base.still();
         }
         // An outage is written down at once, a plant killed later must not take it along, and
         // by another thread: the loop must not wait for the disk.
@@ -155,18 +169,11 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                 stats_writer.write(&path, &PlantStats::Realtime(stats.clone()));
             }
         }
-        let t_ns = wall_ns();
+        let t_ns = t0_ns + (k as f64 * period_ns).round() as i64;
         out.publish(t_ns, &gimbal.start_period(k));
         inbox.sent.push_back(Instant::now());
-        // The base rate ramps from the last period's value to the newest sample.
-        let span: Vec<[f64; 3]> = (0..=sub)
-            .map(|j| {
-                [0, 1, 2]
-                    .map(|i| base_prev[i] + (base_latest[i] - base_prev[i]) * j as f64 / sub as f64)
-            })
-            .collect();
+        let span = base.span(t_ns, period_ns / sub as f64, sub);
         gimbal.advance(applied, &span);
-        base_prev = base_latest;
         k += 1;
         next += period;
         let now = Instant::now();
@@ -181,7 +188,15 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                     late_ms: late.as_secs_f64() * 1e3,
                 });
             }
-            next = now;
+            if late > MAX_CATCH_UP {
+                node.warn(&format!(
+                    "{:.0} ms late: resuming at the wall clock, the base motion in between is lost",
+                    late.as_secs_f64() * 1e3
+                ));
+                t0_ns += late.as_nanos() as i64;
+                out.origin_ns = t0_ns;
+                next = now;
+            }
         }
         // Sleep to the next period, waking for each command to stamp its arrival.
         loop {
