@@ -5,6 +5,7 @@
 
 mod args;
 mod bag_cmd;
+mod budget_cmd;
 mod demo_cmd;
 mod gimbal_cmd;
 mod identify_cmd;
@@ -57,6 +58,9 @@ enum Command {
     Identify(identify_cmd::IdentifyArgs),
     /// Tune the controllers for the least LOS jitter within margin and torque limits.
     Tune(tune_cmd::TuneArgs),
+    /// Where the LOS error comes from: per source and per disturbance band, and the loop
+    /// bandwidth with the least total (the noise-limited optimum).
+    Budget(budget_cmd::BudgetArgs),
     /// Run the ROS 2 node suite of a launch config, supervised, recorded, with the LOS summary.
     Launch(launch::LaunchArgs),
     /// Bag tools: `recover` an MCAP left unfinished by a crash.
@@ -102,6 +106,7 @@ fn main() {
         Command::Simulate(a) => gimbal_cmd::run_simulate(&a),
         Command::Identify(a) => identify_cmd::run(&a),
         Command::Tune(a) => tune_cmd::run(&a),
+        Command::Budget(a) => budget_cmd::run(&a),
         Command::Launch(a) => launch::run(&a),
         Command::Bag(a) => bag_cmd::run(&a),
     };

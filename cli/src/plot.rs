@@ -346,3 +346,115 @@ pub fn draw_los(path: &Path, title: &str, rows: &[(&str, &[f64], f64)]) -> Resul
     root.present().map_err(&err)?;
     Ok(())
 }
+
+/// The LOS error budget, one row per axis: each source's share of the figure's square (left)
+/// and the figure in each band of the disturbance profile (right, log frequency).
+pub fn draw_budget(path: &Path, title: &str, axes: &[eots_core::budget::AxisBudget]) -> Result<()> {
+    register_font();
+    let err = draw_err(path);
+    let root =
+        BitMapBackend::new(path, (1600, 420 * axes.len().max(1) as u32 + 60)).into_drawing_area();
+    root.fill(&WHITE).map_err(&err)?;
+    let root = root.titled(title, (FAMILY, 24)).map_err(&err)?;
+    for (b, row) in axes.iter().zip(root.split_evenly((axes.len().max(1), 1))) {
+        let (left, right) = row.split_horizontally(560);
+        let n = b.sources.len();
+        let top = b
+            .sources
+            .iter()
+            .map(|s| 100.0 * s.share)
+            .fold(1.0f64, f64::max);
+        let low = b
+            .sources
+            .iter()
+            .map(|s| 100.0 * s.share)
+            .fold(0.0f64, f64::min);
+        let mut chart = ChartBuilder::on(&left)
+            .caption(
+                format!(
+                    "{}: sources (total {:.2} µrad, squares add up to {:.0} %)",
+                    b.axis.name(),
+                    b.total_urad,
+                    100.0 * b.closure()
+                ),
+                (FAMILY, 16),
+            )
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(130)
+            .build_cartesian_2d(
+                low.min(0.0)..top * 1.1,
+                (0..n.saturating_sub(1)).into_segmented(),
+            )
+            .map_err(&err)?;
+        let names: Vec<&str> = b.sources.iter().map(|s| s.name).collect();
+        chart
+            .configure_mesh()
+            .x_desc("share of the figure's square [%]")
+            .y_label_formatter(&|v| match v {
+                SegmentValue::CenterOf(i) => names.get(*i).copied().unwrap_or("").to_string(),
+                _ => String::new(),
+            })
+            .label_style((FAMILY, 13))
+            .draw()
+            .map_err(&err)?;
+        chart
+            .draw_series(b.sources.iter().enumerate().map(|(i, s)| {
+                let color = if s.name == b.dominant_source {
+                    STEPS
+                } else {
+                    RAW
+                };
+                Rectangle::new(
+                    [
+                        (0.0, SegmentValue::Exact(i)),
+                        (100.0 * s.share, SegmentValue::Exact(i + 1)),
+                    ],
+                    color.filled(),
+                )
+            }))
+            .map_err(&err)?;
+        let f_lo = b
+            .bands
+            .iter()
+            .map(|x| x.high_hz)
+            .fold(f64::INFINITY, f64::min)
+            .min(1.0)
+            * 0.5;
+        let f_hi = b.bands.iter().map(|x| x.high_hz).fold(1.0, f64::max);
+        let peak = b.bands.iter().map(|x| x.urad).fold(1e-6, f64::max);
+        let mut chart = ChartBuilder::on(&right)
+            .caption(
+                format!(
+                    "{}: the figure per band (dominant {:.1}-{:.1} Hz)",
+                    b.axis.name(),
+                    b.dominant_band[0],
+                    b.dominant_band[1]
+                ),
+                (FAMILY, 16),
+            )
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(64)
+            .build_cartesian_2d((f_lo..f_hi).log_scale(), 0.0..peak * 1.1)
+            .map_err(&err)?;
+        chart
+            .configure_mesh()
+            .x_desc("frequency [Hz]")
+            .y_desc("LOS [µrad]")
+            .label_style((FAMILY, 13))
+            .draw()
+            .map_err(&err)?;
+        chart
+            .draw_series(b.bands.iter().map(|x| {
+                let dominant = [x.low_hz, x.high_hz] == b.dominant_band;
+                Rectangle::new(
+                    [(x.low_hz.max(f_lo), 0.0), (x.high_hz, x.urad)],
+                    if dominant { STEPS } else { RAW }.filled(),
+                )
+            }))
+            .map_err(&err)?;
+    }
+    root.present().map_err(&err)?;
+    Ok(())
+}

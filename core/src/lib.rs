@@ -31,7 +31,7 @@
 //! [`plant`], [`rate_loop`], [`simulate`], [`kinematics`] and [`gimbal_sim`] (the two-axis gimbal in 3-D), [`pointing`] (the
 //! angle loop around the rate loop), [`remedies`] (disturbance rejection beyond the loop gain),
 //! [`los_statistics`], [`stability`], [`stabilization`], [`gimbal_config`], [`identify`],
-//! [`tune`].
+//! [`tune`], [`budget`] (where the LOS error comes from).
 //!
 //! # The paper, item by item
 //!
@@ -56,6 +56,7 @@
 
 pub mod axis_profile;
 pub mod bands;
+pub mod budget;
 pub mod combine;
 pub mod controller;
 pub mod gimbal_config;

@@ -139,7 +139,6 @@ impl DiscreteRateController {
 
 /// The factors of the open loop at one frequency.
 struct LoopParts {
-    z: Complex64,
     controller: Complex64,
     plant: Complex64,
     gyro: Complex64,
@@ -193,11 +192,17 @@ impl LoopModel {
         bandwidth_hz: f64,
         f_hz: f64,
     ) -> Complex64 {
+        let z = Complex64::from_polar(1.0, TAU * f_hz / self.loop_rate_hz);
+        let dt = 1.0 / self.loop_rate_hz;
+        TAU * bandwidth_hz * self.rate_per_command(design, f_hz) * dt / (z - 1.0)
+    }
+
+    /// The closed rate loop from rate command to the payload's rate at `f_hz`,
+    /// `C G z^−d / (1 + L)` (the gyro's noise reaches the rate through it too, with a minus).
+    pub fn rate_per_command(&self, design: &RateController, f_hz: f64) -> Complex64 {
         let p = self.parts(design, f_hz);
         let l = p.controller * p.plant * p.gyro * p.delay;
-        let rate_per_command = p.controller * p.plant * p.delay / (1.0 + l);
-        let dt = 1.0 / self.loop_rate_hz;
-        TAU * bandwidth_hz * rate_per_command * dt / (p.z - 1.0)
+        p.controller * p.plant * p.delay / (1.0 + l)
     }
 
     fn parts(&self, design: &RateController, f_hz: f64) -> LoopParts {
@@ -220,7 +225,6 @@ impl LoopModel {
             None => Complex64::new(1.0, 0.0),
         };
         LoopParts {
-            z,
             controller: discrete_controller_response(design, dt, z),
             plant,
             gyro,

@@ -640,3 +640,78 @@ fn the_remedies_halve_the_friction_jitter_with_the_model_30_percent_off() {
         }
     }
 }
+
+/// `eots budget --json` keeps the contract, its bands add up to the figure, its total is
+/// `simulate`'s figure, and it plots; a bad sweep is one line.
+#[test]
+fn the_budget_keeps_its_contract_and_names_the_dominant_source() {
+    let dir = scratch_dir("budget");
+    let png = dir.join("budget.png");
+    let b = json(&[
+        "budget",
+        "--duration",
+        "12",
+        "--sweep-points",
+        "3",
+        "--sweep-span",
+        "1.5",
+        "--json",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    let sim = json(&["simulate", "--duration", "12", "--json"]);
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000, "a plot");
+    assert_eq!(b["pointing_loop"], true);
+    for a in ["pan", "tilt"] {
+        let axis = &b["axes"][a];
+        let total = axis["total_urad"].as_f64().unwrap();
+        assert_eq!(
+            total,
+            sim["axes"][a]["los_rms_urad"].as_f64().unwrap(),
+            "{a}"
+        );
+        let sources = axis["sources"].as_array().unwrap();
+        let names: Vec<&str> = sources
+            .iter()
+            .map(|s| s["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "gyro_noise",
+                "viscous_coupling",
+                "coulomb_friction",
+                "ins_tracker_noise",
+                "delay"
+            ],
+            "{a}"
+        );
+        let shares: f64 = sources.iter().map(|s| s["share"].as_f64().unwrap()).sum();
+        assert!((shares - axis["closure"].as_f64().unwrap()).abs() < 1e-12);
+        assert!((shares - 1.0).abs() <= 0.1, "{a}: {shares}");
+        for s in sources {
+            let urad = s["urad"].as_f64().unwrap();
+            let share = s["share"].as_f64().unwrap();
+            assert!(
+                (urad * urad.abs() / (total * total) - share).abs() < 1e-9,
+                "{s}"
+            );
+        }
+        let bands = axis["bands"].as_array().unwrap();
+        let sum2: f64 = bands
+            .iter()
+            .map(|x| x["urad"].as_f64().unwrap().powi(2))
+            .sum();
+        assert!((sum2.sqrt() / total - 1.0).abs() < 1e-9, "{a}");
+        assert_eq!(bands[0]["low_hz"], 0.0);
+        assert_eq!(bands.last().unwrap()["high_hz"], 500.0, "up to Nyquist");
+        let dominant = axis["dominant_source"].as_str().unwrap();
+        assert!(names.contains(&dominant));
+        let band = axis["dominant_band"].as_array().unwrap();
+        assert_eq!(band.len(), 2);
+        let sweep = &axis["noise_limited_optimum"];
+        assert_eq!(sweep["points"].as_array().unwrap().len(), 3, "{sweep}");
+        assert!(sweep["optimum"]["crossover_hz"].as_f64().unwrap() > 0.0);
+    }
+    assert_refused(&["budget", "--sweep-span", "0.5"], &["--sweep-span"]);
+}
