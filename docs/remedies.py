@@ -35,6 +35,7 @@ GYROS = {
     "ideal": (0.0, None),
 }
 TRUE_COULOMB_NM, TRUE_VISCOUS = 0.00144, 0.0017   # paper.yaml, both axes
+TRUE_INERTIA = {"pan": 0.001670, "tilt": 0.000622}  # paper.yaml (Table 4), kg m^2
 ENCODER_RAD = 6.283185307179586 / 2**20           # a 20-bit encoder
 
 
@@ -61,6 +62,16 @@ def base_rate_ff(text, scale):
     return text.rstrip("\n") + "\n" + block
 
 
+def observer(text, q_hz, scale):
+    """A disturbance observer on the gyro, its nominal plant `scale` x the true one."""
+    def block(inertia):
+        return (f"  remedies:\n    disturbance_observer:\n      inertia_kg_m2: {scale * inertia}\n"
+                f"      viscous_nm_s_per_rad: {scale * TRUE_VISCOUS}\n      q_hz: {q_hz}\n"
+                f"      delay_samples: 1\n")
+    text = text.replace("tilt:\n  base_axis: pitch", block(TRUE_INERTIA["pan"]) + "tilt:\n  base_axis: pitch")
+    return text.rstrip("\n") + "\n" + block(TRUE_INERTIA["tilt"])
+
+
 def isolator(text, hz=5.0, damping=0.5):
     return text.replace("pan:\n  base_axis: yaw",
                         f"isolator:\n  natural_hz: {hz}\n  damping: {damping}\npan:\n  base_axis: yaw")
@@ -83,6 +94,7 @@ VARIANTS = [
     ("base-rate feedforward, true model", lambda t: base_rate_ff(t, 1.0), True),
     ("base-rate feedforward, model -30 %", lambda t: base_rate_ff(t, 0.7), True),
     ("base-rate feedforward, model +30 %", lambda t: base_rate_ff(t, 1.3), True),
+    ("disturbance observer, Q 20 Hz, true model", lambda t: observer(t, 20.0, 1.0), True),
     ("isolator 5 Hz, damping 0.5", isolator, True),
     ("2 kHz loop, kp x1.8", lambda t: loop_rate(t, 2000.0, 1.8), True),
     ("4 kHz loop, kp x3", lambda t: loop_rate(t, 4000.0, 3.0), True),
@@ -90,6 +102,12 @@ VARIANTS = [
     ("4 kHz, kp x3 + feedforward, true model (paper_remedies.yaml)",
      lambda t: friction_ff(loop_rate(t, 4000.0, 3.0), 1.0), True),
     ("4 kHz, kp x3 + feedforward +30 %", lambda t: friction_ff(loop_rate(t, 4000.0, 3.0), 1.3), True),
+    ("4 kHz, kp x3 + disturbance observer Q 100 Hz, model -30 %",
+     lambda t: observer(loop_rate(t, 4000.0, 3.0), 100.0, 0.7), True),
+    ("4 kHz, kp x3 + disturbance observer Q 100 Hz, true model",
+     lambda t: observer(loop_rate(t, 4000.0, 3.0), 100.0, 1.0), True),
+    ("4 kHz, kp x3 + disturbance observer Q 100 Hz, model +30 %",
+     lambda t: observer(loop_rate(t, 4000.0, 3.0), 100.0, 1.3), True),
     ("4 kHz, kp x3 + base-rate feedforward +30 %",
      lambda t: base_rate_ff(loop_rate(t, 4000.0, 3.0), 1.3), True),
     ("paper.yaml as shipped (5 Hz pointing loop)", lambda t: t, False),

@@ -269,6 +269,7 @@ impl GimbalConfig {
             loop_rate_hz: self.loop_rate_hz,
             delay_samples: self.delay_samples,
             gyro_bandwidth_hz: a.gyro.bandwidth_hz,
+            disturbance_observer: a.remedies.disturbance_observer,
         }
     }
 
@@ -500,6 +501,18 @@ impl GimbalConfig {
                 non_negative(&g("coulomb_nm"), b.coulomb_nm)?;
                 non_negative(&g("viscous_nm_s_per_rad"), b.viscous_nm_s_per_rad)?;
                 positive(&g("smoothing_rad_s"), b.smoothing_rad_s)?;
+            }
+            if let Some(o) = &a.remedies.disturbance_observer {
+                let g = |name: &str| f(&format!("remedies.disturbance_observer.{name}"));
+                positive(&g("inertia_kg_m2"), o.inertia_kg_m2)?;
+                non_negative(&g("viscous_nm_s_per_rad"), o.viscous_nm_s_per_rad)?;
+                positive(&g("q_hz"), o.q_hz)?;
+                if o.q_hz >= 0.45 * self.loop_rate_hz {
+                    return Err(invalid(g("q_hz"), "must be below 45 % of loop_rate_hz"));
+                }
+                if o.delay_samples > 100 {
+                    return Err(invalid(g("delay_samples"), "must be at most 100"));
+                }
             }
             let c = &a.controller;
             positive(&f("controller.kp_nm_s_per_rad"), c.kp_nm_s_per_rad)?;

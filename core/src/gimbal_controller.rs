@@ -20,7 +20,7 @@ use crate::kinematics::{
 };
 use crate::pointing::{AxisPointing, InsError, PointingLoopConfig, TrackerFrame};
 use crate::rate_loop::DiscreteRateController;
-use crate::remedies::{BaseRateFeedforward, FrictionCompensator};
+use crate::remedies::{BaseRateFeedforward, DisturbanceEstimator, FrictionCompensator};
 use crate::series::BodyAxis;
 use crate::simulate::AxisLoop;
 use crate::streams;
@@ -31,6 +31,7 @@ pub struct AxisController {
     rate: DiscreteRateController,
     friction: Option<FrictionCompensator>,
     base_rate: Option<BaseRateFeedforward>,
+    observer: Option<DisturbanceEstimator>,
     torque_limit_nm: f64,
 }
 
@@ -43,24 +44,42 @@ impl AxisController {
                 .friction_compensation
                 .map(|m| FrictionCompensator::new(m, loop_rate_hz)),
             base_rate: axis.remedies.base_rate_feedforward,
+            observer: axis
+                .remedies
+                .disturbance_observer
+                .map(|m| DisturbanceEstimator::new(m, loop_rate_hz)),
             torque_limit_nm: axis.torque_limit_nm,
         }
     }
 
-    /// The torque for a period whose rate error is `rate_error_rad_s`, whose encoder reads
-    /// `joint_rad` and whose gyros give the bearing's relative rate `relative_rad_s` (the payload
-    /// gyro less the drone's IMU), N·m: the rate loop's command plus the feedforwards, within the
-    /// limit (the command alone already is).
-    pub fn command(&mut self, rate_error_rad_s: f64, joint_rad: f64, relative_rad_s: f64) -> f64 {
+    /// The torque for a period whose rate error is `rate_error_rad_s`, whose loop gyro reads
+    /// `measured_rad_s`, whose encoder reads `joint_rad` and whose gyros give the bearing's
+    /// relative rate `relative_rad_s` (the payload gyro less the drone's IMU), N·m: the rate
+    /// loop's command plus the feedforwards, less the observed disturbance, within the limit
+    /// (the command alone already is).
+    pub fn command(
+        &mut self,
+        rate_error_rad_s: f64,
+        measured_rad_s: f64,
+        joint_rad: f64,
+        relative_rad_s: f64,
+    ) -> f64 {
         let command_nm = self.rate.update(rate_error_rad_s);
         let mut fed = self.friction.as_mut().map(|f| f.torque_nm(joint_rad));
         if let Some(b) = &self.base_rate {
             fed = Some(fed.unwrap_or(0.0) + b.torque_nm(relative_rad_s));
         }
-        match fed {
+        if let Some(o) = self.observer.as_mut() {
+            fed = Some(fed.unwrap_or(0.0) - o.estimate_nm(measured_rad_s));
+        }
+        let total = match fed {
             Some(t) => (command_nm + t).clamp(-self.torque_limit_nm, self.torque_limit_nm),
             None => command_nm,
+        };
+        if let Some(o) = self.observer.as_mut() {
+            o.issued(total);
         }
+        total
     }
 
     /// New gains and limit, keeping the loop's state (a live parameter change).
@@ -225,6 +244,7 @@ impl GimbalController {
                 .clamp(-self.max_rate_rad_s, self.max_rate_rad_s);
             self.axes[i].command(
                 input.ramp * (setpoint - measured[i]),
+                measured[i],
                 j[i],
                 measured[i] - bearing[i],
             )

@@ -13,6 +13,7 @@ use realfft::num_complex::Complex64;
 
 use crate::controller::RateController;
 use crate::lti::{Margins, stability_margins};
+use crate::remedies::DisturbanceObserver;
 
 /// Tustin (trapezoidal) integrator state.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -139,7 +140,11 @@ impl DiscreteRateController {
 
 /// The factors of the open loop at one frequency.
 struct LoopParts {
+    /// The command per rate reference.
     controller: Complex64,
+    /// The command per measured rate, with a minus (the controller's `C`, and with a
+    /// disturbance observer its own path from the gyro).
+    feedback: Complex64,
     plant: Complex64,
     gyro: Complex64,
     delay: Complex64,
@@ -155,6 +160,8 @@ pub struct LoopModel {
     pub delay_samples: u32,
     /// First-order gyro bandwidth, Hz (`None`: ideal gyro).
     pub gyro_bandwidth_hz: Option<f64>,
+    /// The disturbance observer around the controller, if any.
+    pub disturbance_observer: Option<DisturbanceObserver>,
 }
 
 /// C(z) at `z`: the Tustin transform of the design, evaluated factor by factor as the
@@ -177,10 +184,12 @@ pub fn discrete_controller_response(design: &RateController, dt: f64, z: Complex
 }
 
 impl LoopModel {
-    /// Open loop L(e^{jωT}) = C(z) · G_zoh(z) · H_gyro(z) · z^−delay, at `f_hz`.
+    /// Open loop L(e^{jωT}) = C(z) · G_zoh(z) · H_gyro(z) · z^−delay, at `f_hz` (with a
+    /// disturbance observer `C` is its feedback path `(C + Q N) / (1 − Q z^−(1+d))`, `N` the
+    /// nominal plant's inverse).
     pub fn open_loop(&self, design: &RateController, f_hz: f64) -> Complex64 {
         let p = self.parts(design, f_hz);
-        p.controller * p.plant * p.gyro * p.delay
+        p.feedback * p.plant * p.gyro * p.delay
     }
 
     /// The pointing loop around it at `f_hz`: its gain `2π · bandwidth_hz` per radian, the
@@ -201,7 +210,7 @@ impl LoopModel {
     /// `C G z^−d / (1 + L)` (the gyro's noise reaches the rate through it too, with a minus).
     pub fn rate_per_command(&self, design: &RateController, f_hz: f64) -> Complex64 {
         let p = self.parts(design, f_hz);
-        let l = p.controller * p.plant * p.gyro * p.delay;
+        let l = p.feedback * p.plant * p.gyro * p.delay;
         p.controller * p.plant * p.delay / (1.0 + l)
     }
 
@@ -224,8 +233,24 @@ impl LoopModel {
             }
             None => Complex64::new(1.0, 0.0),
         };
+        let c = discrete_controller_response(design, dt, z);
+        let (controller, feedback) = match &self.disturbance_observer {
+            None => (c, c),
+            Some(o) => {
+                // u = [C r − (C + Q N) y] / (1 − Q z^−(1+d)): the observer takes off Q times
+                // the nominal plant's torque for the measured rate less the applied command.
+                let [b0, b1, b2, a1, a2] = o.q_coefficients(self.loop_rate_hz);
+                let zi = z.inv();
+                let q = (b0 + b1 * zi + b2 * zi * zi) / (1.0 + a1 * zi + a2 * zi * zi);
+                let nominal =
+                    o.inertia_kg_m2 * (1.0 - zi) / dt + o.viscous_nm_s_per_rad * 0.5 * (1.0 + zi);
+                let den = 1.0 - q * zi.powi(o.delay_samples as i32 + 1);
+                (c / den, (c + q * nominal) / den)
+            }
+        };
         LoopParts {
-            controller: discrete_controller_response(design, dt, z),
+            controller,
+            feedback,
             plant,
             gyro,
             delay: z.powi(-(self.delay_samples as i32)),
@@ -332,6 +357,7 @@ mod tests {
             loop_rate_hz: 1000.0,
             delay_samples: 0,
             gyro_bandwidth_hz: None,
+            disturbance_observer: None,
         };
         let d = design(ControllerShape::PiLpfLead);
         let m0 = base.margins(&d);
@@ -362,6 +388,7 @@ mod tests {
             loop_rate_hz: 1000.0,
             delay_samples: 1,
             gyro_bandwidth_hz: Some(400.0),
+            disturbance_observer: None,
         };
         let d = design(ControllerShape::PiLpfLead);
         let slow = model.pointing_margins(&d, 5.0);

@@ -380,6 +380,7 @@ pub fn simulate_axis_pointed(
         }
         let command = controller.command(
             setpoint - measured,
+            measured,
             joint_rad,
             measured - drone_rate_rad_s[k * sub],
         );

@@ -38,7 +38,7 @@ pub fn loop_is_stable(axis: &AxisLoop, timing: &SimTiming) -> bool {
         let kick = if k == 0 { 1.0 } else { 0.0 };
         let joint = sim.state().angle_rad - sim.base_angle_rad();
         let measured = sim.sample_gyro();
-        let command = controller.command(kick - measured, joint, measured);
+        let command = controller.command(kick - measured, measured, joint, measured);
         sim.advance(command, &base);
         let r = sim.state().rate_rad_s.abs();
         if !r.is_finite() {

@@ -200,6 +200,16 @@ fn bad_configs_are_refused_naming_the_field() {
             ),
             "pan.base_axis",
         ),
+        (
+            "observer.yaml",
+            good.replace(
+                "tilt:\n  base_axis: pitch",
+                "  remedies:\n    disturbance_observer:\n      inertia_kg_m2: 0.0017\n      \
+                 viscous_nm_s_per_rad: 0.0017\n      q_hz: 600.0\n      delay_samples: 1\n\
+                 tilt:\n  base_axis: pitch",
+            ),
+            "pan.remedies.disturbance_observer.q_hz",
+        ),
     ];
     for (file, text, needle) in cases {
         let p = dir.join(file);

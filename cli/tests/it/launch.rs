@@ -102,7 +102,8 @@ fn lockstep_launch_equals_the_in_process_simulation_and_records_the_run() {
 /// The same over DDS with everything the suite can run: per axis and in 3-D (pointed 45°
 /// aside, 30° down), each on a 25 Hz isolator, with the pointing loop on a drifting, noisy INS
 /// corrected by a 30 Hz tracker (its frames on `tracker/los_error`, 50 ms late), and friction
-/// feedforward on both axes from a quantized encoder and from the gyros (payload less drone). Every figure equals `eots simulate`'s exactly, and the gimbal
+/// feedforward on both axes from a quantized encoder and from the gyros (payload less drone),
+/// and a disturbance observer. Every figure equals `eots simulate`'s exactly, and the gimbal
 /// topics equal `simulate --out`'s byte for byte.
 #[test]
 fn lockstep_with_isolator_pointing_loop_tracker_and_feedforward_equals_the_simulation() {
@@ -121,7 +122,9 @@ fn lockstep_with_isolator_pointing_loop_tracker_and_feedforward_equals_the_simul
                        viscous_nm_s_per_rad: 0.0012\n      smoothing_rad_s: 0.002\n      \
                        encoder_resolution_rad: 6.0e-6\n    base_rate_feedforward:\n      \
                        coulomb_nm: 0.0003\n      viscous_nm_s_per_rad: 0.0003\n      \
-                       smoothing_rad_s: 0.002\n";
+                       smoothing_rad_s: 0.002\n    disturbance_observer:\n      \
+                       inertia_kg_m2: 0.0009\n      viscous_nm_s_per_rad: 0.0017\n      \
+                       q_hz: 20.0\n      delay_samples: 1\n";
     let held = |file: &str| {
         let text = eots_testkit::without_pointing_loop(&eots_testkit::config_text(file));
         let text = text
@@ -179,7 +182,12 @@ fn lockstep_with_isolator_pointing_loop_tracker_and_feedforward_equals_the_simul
         assert_eq!(sim["pointing_loop"], true);
         assert_eq!(
             sim["remedies"],
-            serde_json::json!(["friction_compensation", "base_rate_feedforward", "isolator"])
+            serde_json::json!([
+                "friction_compensation",
+                "base_rate_feedforward",
+                "disturbance_observer",
+                "isolator"
+            ])
         );
         for axis in ["pan", "tilt"] {
             for key in [
