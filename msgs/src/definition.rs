@@ -64,6 +64,10 @@ const KNOWN: &[(&str, &str)] = &[
         "px4_msgs/VehicleAngularVelocity",
         include_str!("../definitions/px4_msgs/msg/VehicleAngularVelocity.msg"),
     ),
+    (
+        "px4_msgs/VehicleAttitude",
+        include_str!("../definitions/px4_msgs/msg/VehicleAttitude.msg"),
+    ),
     // Our own package: the files colcon builds, not copies.
     (
         "eots_msgs/IdentificationSample",

@@ -35,8 +35,8 @@
 //!   `JointState`), [`rosgraph_msgs`] (`Clock`): standard ROS 2 Jazzy types.
 //!   [`std_msgs::Float64MultiArray`] is the effort command of ros2_control's forward command
 //!   controller.
-//! - [`px4_msgs`] (`VehicleAngularVelocity`): PX4's body rate, as its uXRCE-DDS bridge
-//!   publishes it.
+//! - [`px4_msgs`] (`VehicleAngularVelocity`, `VehicleAttitude`): PX4's body rate and attitude,
+//!   as its uXRCE-DDS bridge publishes them.
 //! - [`eots_msgs`]: this project's own interface package, below.
 //!
 //! ## The `eots_msgs` package
@@ -115,6 +115,7 @@ ros_message!(
     sensor_msgs::JointState,
     rosgraph_msgs::Clock,
     px4_msgs::VehicleAngularVelocity,
+    px4_msgs::VehicleAttitude,
     eots_msgs::IdentificationSample,
     eots_msgs::LosError,
     eots_msgs::LosStatistics,
@@ -144,6 +145,8 @@ pub fn type_hash(type_name: &str) -> Option<&'static str> {
         sensor_msgs::JointState,
         rosgraph_msgs::Clock,
         px4_msgs::VehicleAngularVelocity,
+        px4_msgs::VehicleAttitude,
+        px4_msgs::VehicleAttitude,
         eots_msgs::IdentificationSample,
         eots_msgs::LosError,
         eots_msgs::LosStatistics,

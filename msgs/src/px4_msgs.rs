@@ -30,3 +30,32 @@ impl VehicleAngularVelocity {
     pub const TYPE_HASH: &'static str =
         "RIHS01_a9085b1ed1b428c4e7a6c7f5564f3c0b026de1c5791c3362dd1982092a7699da";
 }
+
+/// `px4_msgs/msg/VehicleAttitude` (PX4 v1.14 and v1.15 fields): the estimator's attitude,
+/// `/fmu/out/vehicle_attitude` on the uXRCE-DDS bridge.
+///
+/// `q` is `[w, x, y, z]`, the rotation from the FRD body frame to the NED earth frame; ROS's
+/// is FLU body to ENU world (REP 103), see `eots_nodes::contract::axes::px4_attitude_to_ros`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct VehicleAttitude {
+    /// When PX4 published the message, µs since boot.
+    pub timestamp: u64,
+    /// When the data it is based on was taken, µs since boot.
+    pub timestamp_sample: u64,
+    /// FRD body to NED earth, `[w, x, y, z]`.
+    pub q: [f32; 4],
+    /// How much `q` changed at the last estimator reset.
+    pub delta_q_reset: [f32; 4],
+    /// Counts the estimator's resets of `q`.
+    pub quat_reset_counter: u8,
+}
+
+impl VehicleAttitude {
+    pub const TYPE_NAME: &'static str = "px4_msgs/msg/VehicleAttitude";
+    pub const MSG_DEFINITION: &'static str =
+        include_str!("../definitions/px4_msgs/msg/VehicleAttitude.msg");
+    /// Computed from the `.msg` file by `tools/type_hashes.py`, as for
+    /// [`VehicleAngularVelocity`].
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_9af74ac6c01335f3a8612e3579d4eaa89a9d81550d933ed057f5d6252dc7e50c";
+}

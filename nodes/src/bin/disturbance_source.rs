@@ -4,7 +4,8 @@
 //! - `replay`: a flight log (MCAP, rosbag2 folder, .db3, EuRoC CSV, PX4 ULog) at its recorded
 //!   timing, with a rate factor, start offset and loop;
 //! - `relay`: a live topic of the drone stack, any `sensor_msgs/msg/Imu` or PX4's
-//!   `px4_msgs/msg/VehicleAngularVelocity` (FRD, turned into FLU) with PX4's best-effort QoS.
+//!   `px4_msgs/msg/VehicleAngularVelocity` (FRD, turned into FLU) with PX4's best-effort QoS,
+//!   and with it PX4's `VehicleAttitude` as the `orientation` (FRD/NED turned into FLU/ENU).
 //!
 //! `synth` publishes ahead of `/clock` (lockstep) or of the wall clock (real time) by
 //! `lookahead_s`, so the plant never waits on it, never runs away from it, and in real time
@@ -18,11 +19,11 @@ use std::time::{Duration, Instant};
 use eots_core::kinematics::AttitudeIntegrator;
 use eots_core::series::RateSeries;
 use eots_core::synth::{SineStream, SynthMethod, synthesize};
-use eots_msgs::px4_msgs::VehicleAngularVelocity;
+use eots_msgs::px4_msgs::{VehicleAngularVelocity, VehicleAttitude};
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::Imu;
 use eots_nodes::config;
-use eots_nodes::contract::topics;
+use eots_nodes::contract::{axes, topics};
 use eots_nodes::input_guard::{self, StampGuard, Verdict};
 use eots_nodes::params::{self, ParamSpec};
 use eots_nodes::runtime::{NodeError, RosNode, run_node};
@@ -108,6 +109,11 @@ fn specs() -> Vec<ParamSpec> {
             "input_type",
             "px4",
             "relay: px4 (VehicleAngularVelocity) or imu (sensor_msgs/Imu)",
+        ),
+        params::string(
+            "attitude_topic",
+            topics::PX4_ATTITUDE,
+            "relay px4: PX4's VehicleAttitude, relayed as Imu.orientation in FLU/ENU (\"\": none, orientation unknown)",
         ),
         params::string("frame_id", "base_link", "frame of the published Imu"),
         input_guard::max_jump_param(),
@@ -447,6 +453,9 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     Ok(())
 }
 
+/// A relayed PX4 attitude older than this is not given with the rates (orientation unknown).
+const ATTITUDE_STALE: Duration = Duration::from_millis(500);
+
 fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     let topic = node.param_string("input_topic");
     let frame = node.param_string("frame_id");
@@ -471,8 +480,14 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     };
     let mut first_stamp: Option<i64> = None;
     let mut done = false;
-    // Relays one sample; false once `duration_s` of signal has gone out.
-    let mut forward = |node: &RosNode, stamp: i64, xyz: [f64; 3], relayed: &mut u64| -> bool {
+    // Relays one sample (with the drone's attitude where known); false once `duration_s` of
+    // signal has gone out.
+    let mut forward = |node: &RosNode,
+                       stamp: i64,
+                       xyz: [f64; 3],
+                       attitude: Option<[f64; 4]>,
+                       relayed: &mut u64|
+     -> bool {
         if let Verdict::Refuse(_) = guard.admit(node, "input sample", stamp, &xyz) {
             return true;
         }
@@ -480,7 +495,11 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         if limit_ns.is_some_and(|limit| stamp - first >= limit) {
             return false;
         }
-        let _ = out.publish(Imu::angular_rate_only(header(stamp, &frame), xyz));
+        let msg = match attitude {
+            Some(q) => Imu::attitude_and_rate(header(stamp, &frame), q, xyz),
+            None => Imu::angular_rate_only(header(stamp, &frame), xyz),
+        };
+        let _ = out.publish(msg);
         *relayed += 1;
         true
     };
@@ -491,12 +510,38 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
             topics::sensor_data(),
         )?;
         waiter.watch(&mut sub)?;
+        let attitude_topic = node.param_string("attitude_topic");
+        let mut attitude_sub = match attitude_topic.as_str() {
+            "" => None,
+            t => Some(node.subscription::<VehicleAttitude>(
+                t,
+                VehicleAttitude::TYPE_NAME,
+                topics::sensor_data(),
+            )?),
+        };
+        if let Some(s) = attitude_sub.as_mut() {
+            waiter.watch(s)?;
+        }
+        // The newest attitude and when it came: older than ATTITUDE_STALE, it is not given.
+        let mut attitude: Option<([f64; 4], Instant)> = None;
         while node.running() && !done {
             waiter.wait(Duration::from_millis(100));
+            if let Some(s) = attitude_sub.as_ref() {
+                while let Ok(Some((a, _))) = s.take() {
+                    // A unit quaternion (PX4 sends f32: within 1 %), or nothing.
+                    let norm2: f64 = a.q.iter().map(|v| f64::from(*v).powi(2)).sum();
+                    if (norm2 - 1.0).abs() < 0.01 {
+                        attitude = Some((axes::px4_attitude_to_ros(a.q), Instant::now()));
+                    }
+                }
+            }
             while let Ok(Some((m, _))) = sub.take() {
                 // PX4 body frame is FRD; ROS base_link is FLU (REP 103): y and z change sign.
                 let xyz = [m.xyz[0] as f64, -(m.xyz[1] as f64), -(m.xyz[2] as f64)];
-                done |= !forward(node, wall_ns(), xyz, &mut relayed);
+                let q = attitude
+                    .filter(|(_, at)| at.elapsed() < ATTITUDE_STALE)
+                    .map(|(q, _)| q);
+                done |= !forward(node, wall_ns(), xyz, q, &mut relayed);
             }
         }
     } else {
@@ -510,7 +555,12 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
                     0 => wall_ns(),
                     t => t,
                 };
-                done |= !forward(node, stamp, [w.x, w.y, w.z], &mut relayed);
+                // The Imu's own attitude, where it has one, goes along.
+                let q = (m.orientation_covariance[0] != -1.0).then(|| {
+                    let o = &m.orientation;
+                    [o.x, o.y, o.z, o.w]
+                });
+                done |= !forward(node, stamp, [w.x, w.y, w.z], q, &mut relayed);
             }
         }
     }

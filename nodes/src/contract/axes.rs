@@ -190,3 +190,51 @@ mod tests {
         assert_eq!(tracker_angles(&t), [3e-6, -4e-6]);
     }
 }
+
+/// PX4's attitude (`VehicleAttitude.q`, `[w, x, y, z]`, FRD body to NED earth) as ROS's
+/// `Imu.orientation` (`[x, y, z, w]`, FLU body to ENU world, REP 103):
+/// `q_ENU←FLU = q_ENU←NED ⊗ q_NED←FRD ⊗ q_FRD←FLU`, both fixed turns a half turn (about
+/// (x + y)/√2 and about x), as px4_ros_com's frame transforms do; the sign with `w ≥ 0`.
+pub fn px4_attitude_to_ros(q_wxyz: [f32; 4]) -> [f64; 4] {
+    use nalgebra::{Quaternion, UnitQuaternion};
+    let [w, x, y, z] = q_wxyz.map(f64::from);
+    let ned_frd = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let enu_ned = UnitQuaternion::new_unchecked(Quaternion::new(0.0, h, h, 0.0));
+    let frd_flu = UnitQuaternion::new_unchecked(Quaternion::new(0.0, 1.0, 0.0, 0.0));
+    let q = enu_ned * ned_frd * frd_flu;
+    // q and −q are the same attitude: the one with w ≥ 0, as an INS driver would give it.
+    let s = if q.w < 0.0 { -1.0 } else { 1.0 };
+    [s * q.i, s * q.j, s * q.k, s * q.w]
+}
+
+#[cfg(test)]
+mod px4_tests {
+    use super::px4_attitude_to_ros;
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+    fn ros(q_wxyz: [f32; 4]) -> UnitQuaternion<f64> {
+        let [x, y, z, w] = px4_attitude_to_ros(q_wxyz);
+        UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z))
+    }
+
+    #[test]
+    fn a_px4_attitude_becomes_flu_body_in_an_enu_world() {
+        let (s, c) = (15f32.to_radians().sin(), 15f32.to_radians().cos());
+        // Level, nose 30° east of north (a turn about NED's down): FLU's x points 60° left of
+        // east, its z up.
+        let q = ros([c, 0.0, 0.0, s]);
+        let nose = q * Vector3::x();
+        let heading = 60f64.to_radians();
+        assert!((nose - Vector3::new(heading.cos(), heading.sin(), 0.0)).norm() < 1e-6);
+        assert!((q * Vector3::z() - Vector3::z()).norm() < 1e-6, "level");
+        // Nose up 10° (about FRD's right wing): the nose climbs in the ENU world.
+        let (s, c) = (5f32.to_radians().sin(), 5f32.to_radians().cos());
+        let nose = ros([c, 0.0, s, 0.0]) * Vector3::x();
+        assert!((nose.z - 10f64.to_radians().sin()).abs() < 1e-6, "{nose}");
+        // Right wing down (roll +10° in FRD): FLU's left wing (y) rises.
+        let (s, c) = (5f32.to_radians().sin(), 5f32.to_radians().cos());
+        let left = ros([c, s, 0.0, 0.0]) * Vector3::y();
+        assert!((left.z - 10f64.to_radians().sin()).abs() < 1e-6, "{left}");
+    }
+}

@@ -43,6 +43,8 @@ pub const IDENTIFICATION_SAMPLES: &str = "identification/samples";
 pub const CLOCK: &str = "/clock";
 /// PX4's body rate over the uXRCE-DDS bridge (`px4_msgs/msg/VehicleAngularVelocity`).
 pub const PX4_ANGULAR_VELOCITY: &str = "/fmu/out/vehicle_angular_velocity";
+/// PX4's attitude on the uXRCE-DDS bridge (`px4_msgs/msg/VehicleAttitude`), best effort.
+pub const PX4_ATTITUDE: &str = "/fmu/out/vehicle_attitude";
 
 /// A topic of the suite: its type and the QoS its publisher offers.
 #[derive(Debug, Clone, Copy)]
