@@ -8,6 +8,7 @@ import json
 import os
 import pathlib
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -17,6 +18,53 @@ import scipy.signal
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 REL = ROOT / "target" / "release"
+
+
+ROSBAGS_INFO = """
+import json, sys
+from rosbags.highlevel import AnyReader
+with AnyReader([__import__("pathlib").Path(sys.argv[1])]) as r:
+    print(json.dumps({"message_count": r.message_count, "start_ns": r.start_time,
+                      "end_ns": r.end_time,
+                      "topics": {c.topic: c.msgcount for c in r.connections}}))
+"""
+
+
+def median_of(cmd, repeats):
+    """Median wall time of `cmd` in a fresh process each time (what a user waits), s, and the
+    last run's stdout."""
+    times, out = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        times.append(time.perf_counter() - t)
+    return sorted(times)[len(times) // 2], out
+
+
+def bag_info_bench(tmp, repeats):
+    # `eots info` on a one-hour 1 kHz Imu bag (3.6 M messages) against rosbags' reader, each
+    # in a fresh process: from the MCAP summary, and with --verify (every chunk read and
+    # its CRC checked).
+    hour = tmp / "hour.mcap"
+    subprocess.run([REL / "eots", "synth", "--duration", "3600", "--rate", "1000", "--seed",
+                    "1", "--out", hour, "--json"], check=True, capture_output=True)
+    ours_s, ours = median_of([REL / "eots", "info", hour, "--json"], repeats)
+    verify_s, verified = median_of([REL / "eots", "info", hour, "--verify", "--json"],
+                                   repeats)
+    rosbags_s, theirs = median_of([sys.executable, "-c", ROSBAGS_INFO, hour], repeats)
+    ours, verified, theirs = json.loads(ours), json.loads(verified), json.loads(theirs)
+    info = {
+        "bag": "eots synth 3600 s at 1 kHz (zstd)", "bytes": hour.stat().st_size,
+        "messages": ours["message_count"], "repeats": repeats,
+        "eots_info_s": ours_s, "eots_info_verify_s": verify_s, "rosbags_s": rosbags_s,
+        "speedup_vs_rosbags": rosbags_s / ours_s,
+        "same_counts": (ours["message_count"] == theirs["message_count"]
+                        == verified["message_count"]
+                        and ours["start_ns"] == theirs["start_ns"] == verified["start_ns"]
+                        # rosbags' end_time is one past the last message's log time
+                        and ours["end_ns"] == theirs["end_ns"] - 1 == verified["end_ns"]),
+    }
+    return info
 
 
 def best_of(fn, repeats):
@@ -40,7 +88,14 @@ def main():
     ap.add_argument("--detrend", default="constant")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--only", choices=["bag-info"],
+                    help="run only this part (the full run takes minutes: scipy's lsim)")
     a = ap.parse_args()
+    if a.only == "bag-info":
+        with tempfile.TemporaryDirectory() as tmp:
+            info = bag_info_bench(pathlib.Path(tmp), a.repeats)
+        print(json.dumps(info) if a.json else print_bag_info(info))
+        return
 
     rng = np.random.default_rng(20261213)
     x = np.cumsum(rng.standard_normal(a.samples)) * 1e-3
@@ -79,6 +134,8 @@ def main():
                            check=True, capture_output=True, text=True)
         decode = json.loads(r.stdout)
 
+        info = bag_info_bench(tmp, a.repeats)
+
     # Stabilization loop speed; and the same duration of the linear disturbance response
     # (continuous θ/ω_base of the paper config, viscous friction only) by scipy.signal.lsim.
     sim_duration_s = 600
@@ -103,6 +160,7 @@ def main():
         "scipy_version": scipy.__version__, "numpy_version": np.__version__,
         "cpus": os.cpu_count(), "psd": psd, "simulation": sim,
         "mcap_imu_decode": {**decode, "bag": "eots synth 600 s at 1 kHz (600000 Imu messages, zstd)"},
+        "bag_info": info,
     }
     if a.json:
         print(json.dumps(result))
@@ -123,6 +181,16 @@ def main():
           f"the linear response alone: {lsim_s*1e3:.0f} ms ({sim['eots_loop_vs_lsim']:.1f}x our loop)")
     print(f"MCAP Imu decoding: {decode['messages']} messages in {decode['seconds']*1e3:.1f} ms "
           f"= {decode['messages_per_s']/1e6:.2f} M messages/s")
+    print(print_bag_info(info))
+
+
+def print_bag_info(info):
+    return (f"Bag listing of a 1-hour 1 kHz Imu bag ({info['messages']} messages, "
+            f"{info['bytes']/1e6:.0f} MB), median of {info['repeats']} fresh processes: eots info "
+            f"{info['eots_info_s']*1e3:.1f} ms, rosbags' AnyReader {info['rosbags_s']*1e3:.0f} ms "
+            f"({info['speedup_vs_rosbags']:.1f}x); eots info --verify "
+            f"{info['eots_info_verify_s']*1e3:.0f} ms"
+            f"{'' if info['same_counts'] else '  COUNTS DIFFER'}")
 
 
 if __name__ == "__main__":

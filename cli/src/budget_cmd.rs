@@ -10,22 +10,12 @@ use eots_core::budget::{self, AxisBudget, BandwidthSweep};
 use serde_json::json;
 
 use crate::args::ensure_parent;
-use crate::gimbal_cmd::load_config;
+use crate::gimbal_cmd::RunConfigArgs;
 
 #[derive(Args)]
 pub struct BudgetArgs {
-    /// Gimbal configuration YAML (default: the embedded launch_configs/paper.yaml).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Leave the config's pointing loop out: the budget of the rate loops' jitter.
-    #[arg(long)]
-    pub no_pointing_loop: bool,
-    /// Simulated time of each run, s (default: the config's).
-    #[arg(long = "duration", value_name = "S")]
-    pub duration_s: Option<f64>,
-    /// Seed of the disturbance phases and every noise (default: the config's).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub run: RunConfigArgs,
     /// Factors of the bandwidth sweep: both rate loops' gain and corners scaled by each, from
     /// 1/F to F, this many (0: no sweep).
     #[arg(long, value_name = "N", default_value_t = 13)]
@@ -42,18 +32,8 @@ pub struct BudgetArgs {
 }
 
 pub fn run(args: &BudgetArgs) -> Result<()> {
-    let mut loaded = load_config(args.config.as_deref())?;
-    let cfg = &mut loaded.config;
-    if args.no_pointing_loop {
-        cfg.pointing_loop = None;
-    }
-    if let Some(d) = args.duration_s {
-        cfg.simulation.duration_s = d;
-    }
-    if let Some(seed) = args.seed {
-        cfg.simulation.seed = seed;
-        cfg.disturbance.seed = seed;
-    }
+    let loaded = args.run.load()?;
+    let cfg = &loaded.config;
     cfg.validate().with_context(|| loaded.name.clone())?;
     if !(args.sweep_span >= 1.0 && args.sweep_span.is_finite()) {
         anyhow::bail!("--sweep-span {}: must be at least 1", args.sweep_span);

@@ -169,24 +169,52 @@ pub fn run_bode(args: &BodeArgs) -> Result<()> {
     Ok(())
 }
 
+/// The gimbal config a run loads and what the command line changes in it (`simulate` and
+/// `budget` share these).
 #[derive(Args)]
-pub struct SimulateArgs {
+pub struct RunConfigArgs {
     /// Gimbal configuration YAML (default: the embedded launch_configs/paper.yaml).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Controller shape on both axes instead of the configured one: p, pi, pi_lpf, pi_lead, pi_lpf_lead.
-    #[arg(long)]
-    pub controller: Option<String>,
     /// Leave the config's pointing loop out: the rate loops alone (what the paper simulates),
     /// `los_rms_urad` then the jitter.
     #[arg(long)]
     pub no_pointing_loop: bool,
-    /// Simulated time, s (default: the config's).
+    /// Simulated time of a run, s (default: the config's).
     #[arg(long = "duration", value_name = "S")]
     pub duration_s: Option<f64>,
-    /// Seed of the disturbance phases and the gyro noise (default: the config's).
+    /// Seed of the disturbance phases and every noise (default: the config's).
     #[arg(long)]
     pub seed: Option<u64>,
+}
+
+impl RunConfigArgs {
+    /// The config with the command line's changes, not yet validated (a caller may change
+    /// more first).
+    pub fn load(&self) -> Result<LoadedConfig> {
+        let mut loaded = load_config(self.config.as_deref())?;
+        let cfg = &mut loaded.config;
+        if self.no_pointing_loop {
+            cfg.pointing_loop = None;
+        }
+        if let Some(d) = self.duration_s {
+            cfg.simulation.duration_s = d;
+        }
+        if let Some(seed) = self.seed {
+            cfg.simulation.seed = seed;
+            cfg.disturbance.seed = seed;
+        }
+        Ok(loaded)
+    }
+}
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub run: RunConfigArgs,
+    /// Controller shape on both axes instead of the configured one: p, pi, pi_lpf, pi_lead, pi_lpf_lead.
+    #[arg(long)]
+    pub controller: Option<String>,
     /// Drive the gimbal with a flight log's angular rate instead of the config's profile
     /// (MCAP, rosbag2, .db3, EuRoC CSV, PX4 ULog; pan and tilt take their configured body axes).
     #[arg(long, value_name = "FILE")]
@@ -206,7 +234,7 @@ pub struct SimulateArgs {
 }
 
 pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
-    let mut loaded = load_config(args.config.as_deref())?;
+    let mut loaded = args.run.load()?;
     let cfg = &mut loaded.config;
     if let Some(name) = &args.controller {
         let Some(shape) = shape_from_key(name) else {
@@ -215,16 +243,6 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
         for axis in GimbalAxis::ALL {
             cfg.axis_mut(axis).controller.shape = shape;
         }
-    }
-    if args.no_pointing_loop {
-        cfg.pointing_loop = None;
-    }
-    if let Some(d) = args.duration_s {
-        cfg.simulation.duration_s = d;
-    }
-    if let Some(seed) = args.seed {
-        cfg.simulation.seed = seed;
-        cfg.disturbance.seed = seed;
     }
     cfg.validate().with_context(|| loaded.name.clone())?;
     if let Some(out) = args
@@ -246,7 +264,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<()> {
                     .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             // The log's length bounds the run (less one sample, so interpolation never runs out).
             let available = record.duration_s() - 1.0 / record.sample_rate_hz;
-            if args.duration_s.is_none() || cfg.simulation.duration_s > available {
+            if args.run.duration_s.is_none() || cfg.simulation.duration_s > available {
                 cfg.simulation.duration_s = available;
             }
             cfg.validate()

@@ -46,8 +46,7 @@ use crate::gimbal_config::{GimbalAxis, GimbalConfig};
 use crate::los_statistics::highpass;
 use crate::profile::DisturbanceProfile;
 use crate::rate_loop::LoopModel;
-use crate::series::BodyAxis;
-use crate::stabilization::{AxisRun, StabilizationError, body_rate, run_with_body_rates};
+use crate::stabilization::{AxisRun, StabilizationError, body_rates, run_with_body_rates};
 use crate::tune::TuneLimits;
 
 /// A source of LOS error the budget runs alone.
@@ -223,15 +222,6 @@ pub fn budget(
 /// `√|x|` with the sign of `x`: a part of a square that may be negative.
 fn signed_sqrt(x: f64) -> f64 {
     x.signum() * x.abs().sqrt()
-}
-
-/// The drone's body rates the runs share, [roll, pitch, yaw] at the plant rate.
-fn body_rates(
-    config: &GimbalConfig,
-    profile: &DisturbanceProfile,
-) -> Result<[Vec<f64>; 3], StabilizationError> {
-    let [roll, pitch, yaw] = BodyAxis::ALL.map(|b| body_rate(config, profile, b));
-    Ok([roll?, pitch?, yaw?])
 }
 
 /// `config` with only `source` left of the error sources (the disturbance itself is chosen by

@@ -57,24 +57,55 @@ pub fn base_rate(
 }
 
 /// Simulate both axes of `config` under `profile`: per axis, or in 3-D when the config has
-/// `kinematics` (then roll is synthesized too).
+/// `kinematics` (then roll is synthesized too). The axes (per axis: each one's synthesis and
+/// run; in 3-D the three body rates' synthesis) go on threads of their own: each draws from
+/// its own random streams, so the bits are those of one thread.
 pub fn run(
     config: &GimbalConfig,
     profile: &DisturbanceProfile,
 ) -> Result<Vec<AxisRun>, StabilizationError> {
     match &config.kinematics {
         None => {
-            let bases = [
-                base_rate(config, profile, GimbalAxis::Pan)?,
-                base_rate(config, profile, GimbalAxis::Tilt)?,
-            ];
-            run_with_base_rates(config, &bases)
+            let [pan, tilt] = on_threads(GimbalAxis::ALL, |axis| {
+                let base = base_rate(config, profile, axis)?;
+                run_axis(config, axis, &base)
+            });
+            Ok(vec![pan?, tilt?])
         }
         Some(_) => {
-            let [roll, pitch, yaw] = BodyAxis::ALL.map(|b| body_rate(config, profile, b));
-            run_with_body_rates(config, [&roll?, &pitch?, &yaw?])
+            let [roll, pitch, yaw] = body_rates(config, profile)?;
+            run_with_body_rates(config, [&roll, &pitch, &yaw])
         }
     }
+}
+
+/// The drone's body rates [roll, pitch, yaw] at the plant rate, each synthesized on a thread.
+pub fn body_rates(
+    config: &GimbalConfig,
+    profile: &DisturbanceProfile,
+) -> Result<[Vec<f64>; 3], SynthError> {
+    let [roll, pitch, yaw] = on_threads(BodyAxis::ALL, |b| body_rate(config, profile, b));
+    Ok([roll?, pitch?, yaw?])
+}
+
+/// `f` of each item, all but the first on a thread of its own (the first on this one); a
+/// panic in one is raised here.
+pub fn on_threads<I: Copy + Send, T: Send, const N: usize>(
+    items: [I; N],
+    f: impl Fn(I) -> T + Sync,
+) -> [T; N] {
+    std::thread::scope(|s| {
+        let f = &f;
+        let rest: Vec<_> = items[1..].iter().map(|&i| s.spawn(move || f(i))).collect();
+        let first = f(items[0]);
+        let mut out = Vec::with_capacity(N);
+        out.push(first);
+        for h in rest {
+            out.push(h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        }
+        out.try_into()
+            .unwrap_or_else(|_| unreachable!("one result per item"))
+    })
 }
 
 /// Simulate both axes driven by the drone's body rates (roll, pitch, yaw), sampled at the plant
@@ -124,27 +155,33 @@ pub fn run_with_body_rates(
 }
 
 /// Simulate both axes driven by given base rates (pan, tilt), sampled at the plant rate, each
-/// on its own (the per-axis model).
+/// on its own (the per-axis model; each on a thread).
 pub fn run_with_base_rates(
     config: &GimbalConfig,
     bases: &[Vec<f64>; 2],
 ) -> Result<Vec<AxisRun>, StabilizationError> {
-    GimbalAxis::ALL
-        .iter()
-        .zip(bases)
-        .map(|(&axis, base)| {
-            let trace = simulate_axis_pointed(
-                &config.axis_loop(axis),
-                base,
-                &config.timing(),
-                config.simulation.seed,
-                crate::streams::gyro_noise(axis),
-                axis_pointing(config, axis),
-                config.isolator.as_ref(),
-            )?;
-            axis_run(config, axis, trace)
-        })
-        .collect()
+    let [pan, tilt] = on_threads(GimbalAxis::ALL, |axis| {
+        run_axis(config, axis, &bases[axis as usize])
+    });
+    Ok(vec![pan?, tilt?])
+}
+
+/// One axis of the per-axis model on `base`.
+fn run_axis(
+    config: &GimbalConfig,
+    axis: GimbalAxis,
+    base: &[f64],
+) -> Result<AxisRun, StabilizationError> {
+    let trace = simulate_axis_pointed(
+        &config.axis_loop(axis),
+        base,
+        &config.timing(),
+        config.simulation.seed,
+        crate::streams::gyro_noise(axis),
+        axis_pointing(config, axis),
+        config.isolator.as_ref(),
+    )?;
+    axis_run(config, axis, trace)
 }
 
 /// The pointing loop of `axis` in the per-axis model of `config` (none without one): its

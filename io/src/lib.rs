@@ -208,6 +208,9 @@ pub struct BagInfo {
     /// Earliest and latest log (receive) time, ns; `None` without messages.
     pub start_ns: Option<i64>,
     pub end_ns: Option<i64>,
+    /// Whether every message of every file was read (and so checked, chunk CRCs included);
+    /// else some counts are the files' own index ([`bag_info_indexed`]).
+    pub verified: bool,
 }
 
 /// Reads the body angular rate from a flight log of any supported format.
@@ -276,8 +279,19 @@ pub fn read_flight_log_bytes(
 }
 
 /// Lists the topics of an MCAP file, a rosbag2 `.db3` file or a rosbag2 bag directory, reading
-/// every message (and so checking every chunk CRC) to count them, like `ros2 bag info`.
+/// every message (and so checking every chunk CRC) to count them.
 pub fn bag_info(path: &Path) -> Result<BagInfo, ReadError> {
+    bag_listing(path, true)
+}
+
+/// [`bag_info`] from each file's own index where it has one (an MCAP file's summary
+/// statistics: milliseconds on any bag, as `ros2 bag info` and rosbags read it), reading every
+/// message only of a file without one. Damage inside a chunk goes unseen: [`bag_info`] finds it.
+pub fn bag_info_indexed(path: &Path) -> Result<BagInfo, ReadError> {
+    bag_listing(path, false)
+}
+
+fn bag_listing(path: &Path, verify: bool) -> Result<BagInfo, ReadError> {
     let format = detect_format(path)?;
     if matches!(format, InputFormat::EurocCsv | InputFormat::Ulog) {
         return Err(ReadError::new(path, ReadErrorKind::NotABag { format }));
@@ -285,7 +299,12 @@ pub fn bag_info(path: &Path) -> Result<BagInfo, ReadError> {
     let files = storage_files(path, format)?;
     let mut parts = Vec::with_capacity(files.len());
     for f in &files {
-        parts.push(open_storage(f.kind, StorageBytes::File(&f.path))?.info()?);
+        let mut storage = open_storage(f.kind, StorageBytes::File(&f.path))?;
+        parts.push(if verify {
+            storage.info()?
+        } else {
+            storage.indexed_info()?
+        });
     }
     Ok(BagInfo::of_parts(
         path,
@@ -343,8 +362,10 @@ impl BagInfo {
             message_count: 0,
             start_ns: None,
             end_ns: None,
+            verified: true,
         };
         for part in parts {
+            info.verified &= part.verified;
             info.message_count += part.message_count;
             info.start_ns = min_opt(info.start_ns, part.start_ns);
             info.end_ns = max_opt(info.end_ns, part.end_ns);

@@ -192,15 +192,54 @@ impl<R: Read + Seek> StorageReader for McapStorage<R> {
         Ok(met)
     }
 
-    fn info(&mut self) -> Result<StorageInfo, ReadError> {
-        fn topic_info(desc: TopicDesc) -> TopicInfo {
-            TopicInfo {
-                name: desc.name,
-                type_name: desc.type_name,
-                serialization_format: desc.serialization_format,
-                message_count: 0,
-            }
+    /// From the summary's statistics when they count every channel's messages (and the chunk
+    /// indexes lie inside the file); else every message is read.
+    fn indexed_info(&mut self) -> Result<StorageInfo, ReadError> {
+        let summary = guarded("MCAP", || self.read_summary())
+            .ok()
+            .and_then(Result::ok)
+            .flatten();
+        let Some((summary, stats)) = summary.and_then(|s| s.stats.clone().map(|st| (s, st))) else {
+            return self.info();
+        };
+        let counted: u64 = stats.channel_message_counts.values().sum();
+        let chunks_inside = summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.chunk_start_offset.saturating_add(c.chunk_length) <= self.len);
+        if counted != stats.message_count || !chunks_inside {
+            return self.info();
         }
+        let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
+        for (id, channel) in &summary.channels {
+            let desc = topic_desc(channel);
+            check_format(&desc).map_err(|kind| self.fail(kind))?;
+            let n = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+            topics
+                .entry(desc.name.clone())
+                .or_insert_with(|| topic_info(desc))
+                .message_count += n;
+        }
+        let (start_ns, end_ns) = if stats.message_count == 0 {
+            (None, None)
+        } else {
+            let t =
+                |log_time| log_time_ns("(summary)", 0, log_time).map_err(|kind| self.fail(kind));
+            (
+                Some(t(stats.message_start_time)?),
+                Some(t(stats.message_end_time)?),
+            )
+        };
+        Ok(StorageInfo {
+            topics: topics.into_values().collect(),
+            message_count: stats.message_count,
+            start_ns,
+            end_ns,
+            verified: false,
+        })
+    }
+
+    fn info(&mut self) -> Result<StorageInfo, ReadError> {
         let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
         for desc in self.declared_topics()?.unwrap_or_default() {
             check_format(&desc).map_err(|kind| self.fail(kind))?;
@@ -236,6 +275,16 @@ impl<R: Read + Seek> StorageReader for McapStorage<R> {
             message_count,
             start_ns,
             end_ns,
+            verified: true,
         })
+    }
+}
+
+fn topic_info(desc: TopicDesc) -> TopicInfo {
+    TopicInfo {
+        name: desc.name,
+        type_name: desc.type_name,
+        serialization_format: desc.serialization_format,
+        message_count: 0,
     }
 }

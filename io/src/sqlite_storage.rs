@@ -234,6 +234,7 @@ impl StorageReader for SqliteStorage {
             message_count,
             start_ns,
             end_ns,
+            verified: true,
         })
     }
 }

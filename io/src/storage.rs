@@ -52,6 +52,9 @@ pub(crate) struct StorageInfo {
     pub message_count: u64,
     pub start_ns: Option<i64>,
     pub end_ns: Option<i64>,
+    /// Whether every message was read (and so checked); else the counts are the file's own
+    /// index (MCAP's summary statistics).
+    pub verified: bool,
 }
 
 /// What [`StorageReader::read_messages`] hands on per message: its topic, log (receive) time
@@ -88,4 +91,10 @@ pub(crate) trait StorageReader {
     /// Counts every message per topic, reading each one (so damage anywhere is found), like
     /// `ros2 bag info`. Refuses a topic that is not CDR.
     fn info(&mut self) -> Result<StorageInfo, ReadError>;
+
+    /// The same from the file's own index where it has one (MCAP: the summary's statistics,
+    /// milliseconds on any bag, as rosbag2's and rosbags' readers do), else [`info`](Self::info).
+    fn indexed_info(&mut self) -> Result<StorageInfo, ReadError> {
+        self.info()
+    }
 }

@@ -196,10 +196,9 @@ def los_rms(report):
     return {a: report["summary"]["axes"][a]["los_rms_urad"] for a in ("pan", "tilt")}
 
 
-def windowed_jitter_urad(times, values, t_from, t_to, window_s=0.5):
-    """RMS of the LOS angle in each `window_s` window, its quadratic trend removed (what a
-    tracker would hold): jitter as it is at that moment, not smeared by a high-pass filter's
-    memory of an earlier transient."""
+def windowed_rms_urad(times, values, t_from, t_to, window_s=0.5, trend_degree=2):
+    """(window start, RMS µrad) of the LOS angle in each `window_s` window of [t_from, t_to],
+    about its polynomial trend of `trend_degree` (None: about zero)."""
     t = np.asarray(times)
     v = np.asarray(values)
     out = []
@@ -208,10 +207,18 @@ def windowed_jitter_urad(times, values, t_from, t_to, window_s=0.5):
         m = (t >= start) & (t < start + window_s)
         if m.sum() > 50:
             tt = t[m] - start
-            fit = np.polyval(np.polyfit(tt, v[m], 2), tt)
-            out.append((start, float(np.sqrt(np.mean((v[m] - fit) ** 2)) * 1e6)))
+            trend = 0.0 if trend_degree is None else np.polyval(
+                np.polyfit(tt, v[m], trend_degree), tt)
+            out.append((start, float(np.sqrt(np.mean((v[m] - trend) ** 2)) * 1e6)))
         start += window_s
     return out
+
+
+def windowed_jitter_urad(times, values, t_from, t_to, window_s=0.5):
+    """The LOS jitter in each `window_s` window, its quadratic trend removed (what a tracker
+    would hold): jitter as it is at that moment, not smeared by a high-pass filter's memory of
+    an earlier transient."""
+    return windowed_rms_urad(times, values, t_from, t_to, window_s, trend_degree=2)
 
 
 def controller_gaps(report, t0):
@@ -756,21 +763,6 @@ def test_f_killed_identify_live_leaves_the_gimbal_at_zero_torque(tmp_path, ros_d
 
 # ---- (g) ----
 
-def windowed_error_urad(times, values, t_from, t_to, window_s=1.0):
-    """RMS of the LOS error itself (about zero: with a pointing loop the whole error counts) in
-    each `window_s` window of [t_from, t_to], µrad."""
-    t = np.asarray(times)
-    v = np.asarray(values)
-    out = []
-    a = t_from
-    while a + window_s <= t_to:
-        sel = (t >= a) & (t < a + window_s)
-        if sel.sum() > 0.5 * window_s * 1000:
-            out.append(float(np.sqrt(np.mean(v[sel] ** 2)) * 1e6))
-        a += window_s
-    return out
-
-
 def test_g_the_pointing_loop_holds_the_los_in_real_time_and_through_a_restart(tmp_path,
                                                                               ros_domain_id):
     # What `eots simulate` gives for the shipped config: the whole pointing error per axis.
@@ -805,7 +797,9 @@ def test_g_the_pointing_loop_holds_the_los_in_real_time_and_through_a_restart(tm
     figures = {}
     for axis in ("pan", "tilt"):
         v = np.asarray([getattr(m, f"{axis}_rad") for _, m in los])
-        fault_free = windowed_error_urad(lt, v, SETTLE_S, killed - 0.5)
+        # The whole error (about zero: the pointing loop holds the LOS at its command).
+        fault_free = [e for _, e in windowed_rms_urad(lt, v, SETTLE_S, killed - 0.5,
+                                                      window_s=1.0, trend_degree=None)]
         held = (lt > restarted + 1.0) & (lt < 25.0)
         steady = v[held] - v[held].mean()
         figures[axis] = {

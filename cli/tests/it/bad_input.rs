@@ -338,7 +338,13 @@ fn mcap_chunk_crc_mismatch_is_refused() {
     let p = dir.join("crc.mcap");
     std::fs::write(&p, flip(&bytes, at + 3, 1)).unwrap();
     assert_refused(&standardize(&p, &[]), &["crc.mcap", "CRC"]);
-    assert_refused(&["info".to_string(), s(&p)], &["crc.mcap", "CRC"]);
+    // `info` counts from the intact summary (and says so); `--verify` reads the chunks.
+    let listed = common::json(&["info".to_string(), s(&p), "--json".into()]);
+    assert_eq!(listed["verified"], false, "{listed}");
+    assert_refused(
+        &["info".to_string(), s(&p), "--verify".into()],
+        &["crc.mcap", "CRC"],
+    );
     // zstd chunks: damage inside the compressed data.
     let good = dir.join("good_zstd.mcap");
     good_mcap(&good, ChunkCompression::Zstd);
@@ -580,7 +586,10 @@ fn split_bag_with_a_corrupt_part_names_that_part() {
     let bytes = std::fs::read(&part).unwrap();
     std::fs::write(&part, flip(&bytes, bytes.len() / 2, 32)).unwrap();
     assert_refused(&standardize(&dir, &[]), &[&names[2]]);
-    assert_refused(&["info".to_string(), s(&dir)], &[&names[2]]);
+    assert_refused(
+        &["info".to_string(), s(&dir), "--verify".into()],
+        &[&names[2]],
+    );
 }
 
 #[test]

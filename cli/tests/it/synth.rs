@@ -52,6 +52,19 @@ fn synthesized_mcap_reads_back_through_our_reader() {
     assert_eq!(info["message_count"], 2500);
     assert_eq!(info["topics"][0]["name"], "/imu");
     assert_eq!(info["topics"][0]["type_name"], "sensor_msgs/msg/Imu");
+    // From the summary, as reading every message finds it.
+    let mut verified = json(&[
+        "info".as_ref(),
+        bag.as_os_str(),
+        "--verify".as_ref(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(
+        (&info["verified"], &verified["verified"]),
+        (&false.into(), &true.into())
+    );
+    verified["verified"] = false.into();
+    assert_eq!(info, verified);
     let csv = dir.join("s.csv");
     synth_to(&csv, "7", "sines");
     for ext in [&bag, &csv] {
