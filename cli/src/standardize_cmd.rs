@@ -175,18 +175,19 @@ pub fn standardize(
         axes: ProfileAxes { roll, pitch, yaw },
     };
 
-    let mut standardized: [Vec<f64>; 3] = Default::default();
-    for axis in BodyAxis::ALL {
-        standardized[axis.index()] = synthesize(
+    // The Eq. 3 check signal of each axis on a core (its own random stream: the same bits).
+    let [roll, pitch, yaw] = eots_core::parallel::on_threads(BodyAxis::ALL, |axis| {
+        synthesize(
             &profile.axes.get(axis).bands,
             duration_s,
             sample_rate_hz,
             seed,
             eots_core::streams::disturbance(axis),
             SynthMethod::Sines,
-        )?
-        .samples;
-    }
+        )
+        .map(|s| s.samples)
+    });
+    let standardized = [roll?, pitch?, yaw?];
     Ok(Standardization {
         records,
         profile,

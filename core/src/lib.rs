@@ -68,6 +68,7 @@ pub mod kinematics;
 pub mod los_statistics;
 pub mod lti;
 pub mod paper;
+pub mod parallel;
 pub mod plant;
 pub mod pointing;
 pub mod profile;

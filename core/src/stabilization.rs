@@ -4,6 +4,7 @@
 use crate::gimbal_config::{GimbalAxis, GimbalConfig};
 use crate::gimbal_sim::{BaseRates, simulate_gimbal};
 use crate::lti::Margins;
+use crate::parallel::on_threads;
 use crate::profile::DisturbanceProfile;
 use crate::series::BodyAxis;
 use crate::simulate::{AxisPointingSetup, AxisSummary, AxisTrace, SimError, simulate_axis_pointed};
@@ -86,26 +87,6 @@ pub fn body_rates(
 ) -> Result<[Vec<f64>; 3], SynthError> {
     let [roll, pitch, yaw] = on_threads(BodyAxis::ALL, |b| body_rate(config, profile, b));
     Ok([roll?, pitch?, yaw?])
-}
-
-/// `f` of each item, all but the first on a thread of its own (the first on this one); a
-/// panic in one is raised here.
-pub fn on_threads<I: Copy + Send, T: Send, const N: usize>(
-    items: [I; N],
-    f: impl Fn(I) -> T + Sync,
-) -> [T; N] {
-    std::thread::scope(|s| {
-        let f = &f;
-        let rest: Vec<_> = items[1..].iter().map(|&i| s.spawn(move || f(i))).collect();
-        let first = f(items[0]);
-        let mut out = Vec::with_capacity(N);
-        out.push(first);
-        for h in rest {
-            out.push(h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
-        }
-        out.try_into()
-            .unwrap_or_else(|_| unreachable!("one result per item"))
-    })
 }
 
 /// Simulate both axes driven by the drone's body rates (roll, pitch, yaw), sampled at the plant

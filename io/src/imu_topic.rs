@@ -109,19 +109,26 @@ impl ImuSamples {
         self.header_ns.len()
     }
 
-    /// Decodes one CDR message received at `log_time_ns`.
+    /// Decodes one CDR message received at `log_time_ns`: the stamp and the rate read from
+    /// their places where the message is well formed, else the full decoder (and its error).
     pub fn push(&mut self, log_time_ns: i64, data: &[u8]) -> Result<(), ReadErrorKind> {
-        let imu: Imu = decode_cdr(data).map_err(|error: CdrError| ReadErrorKind::Decode {
-            topic: self.topic.clone(),
-            index: self.len() as u64,
-            error,
-        })?;
-        let stamp = imu.header.stamp;
+        let (stamp, rate) = match Imu::stamp_and_rate_from_cdr(data) {
+            Some(read) => read,
+            None => {
+                let imu: Imu =
+                    decode_cdr(data).map_err(|error: CdrError| ReadErrorKind::Decode {
+                        topic: self.topic.clone(),
+                        index: self.len() as u64,
+                        error,
+                    })?;
+                let v = imu.angular_velocity;
+                (imu.header.stamp, [v.x, v.y, v.z])
+            }
+        };
         self.any_header_stamp |= !stamp.is_zero();
         self.header_ns.push(stamp.to_nanos());
         self.log_ns.push(log_time_ns);
-        let v = imu.angular_velocity;
-        for (axis, value) in self.rates_rad_s.iter_mut().zip([v.x, v.y, v.z]) {
+        for (axis, value) in self.rates_rad_s.iter_mut().zip(rate) {
             axis.push(value);
         }
         if let Some(messages) = self.messages.as_mut() {

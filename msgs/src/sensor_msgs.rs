@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::builtin_interfaces::Time;
 use crate::geometry_msgs::{Quaternion, Vector3};
 use crate::std_msgs::Header;
 
@@ -47,6 +48,43 @@ impl Imu {
             linear_acceleration: Vector3::default(),
             linear_acceleration_covariance: unknown,
         }
+    }
+
+    /// The header stamp and the angular velocity of a CDR-encoded Imu, read from their places
+    /// without decoding the rest: what a reader of a long bag needs from each of millions of
+    /// messages. `None` unless the buffer is a well-formed little-endian Imu of the length
+    /// [`decode_cdr`](crate::decode_cdr) accepts (so a caller falls back to it, and to its
+    /// error, for anything else: big-endian, a bad frame id, a wrong length).
+    pub fn stamp_and_rate_from_cdr(bytes: &[u8]) -> Option<(Time, [f64; 3])> {
+        let (header, body) = bytes.split_first_chunk::<4>()?;
+        if [header[0], header[1]] != crate::cdr::CDR_LE_ID {
+            return None;
+        }
+        let u32_at = |at: usize| Some(u32::from_le_bytes(*body.get(at..at + 4)?.first_chunk()?));
+        let f64_at = |at: usize| Some(f64::from_le_bytes(*body.get(at..at + 8)?.first_chunk()?));
+        let sec = u32_at(0)? as i32;
+        let nanosec = u32_at(4)?;
+        // frame_id: length (with its NUL), then the bytes; the doubles align to 8 after it.
+        let len = u32_at(8)? as usize;
+        let frame = body.get(12..12usize.checked_add(len)?)?;
+        let (nul, text) = frame.split_last()?;
+        if *nul != 0 || std::str::from_utf8(text).is_err() {
+            return None;
+        }
+        let after_frame = (12 + len).next_multiple_of(8);
+        // orientation (4 doubles) and its covariance (9) before the rate; after it the rate's
+        // covariance (9), the acceleration (3) and its covariance (9).
+        let rate_at = after_frame + 13 * 8;
+        let end = rate_at + (3 + 9 + 3 + 9) * 8;
+        if body.len() < end || body.len() - end > crate::cdr::MAX_TRAILING_PADDING {
+            return None;
+        }
+        let rate = [
+            f64_at(rate_at)?,
+            f64_at(rate_at + 8)?,
+            f64_at(rate_at + 16)?,
+        ];
+        Some((Time { sec, nanosec }, rate))
     }
 
     /// An Imu carrying an attitude (`x, y, z, w`, body to world) and the angular rate; the

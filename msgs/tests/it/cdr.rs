@@ -250,3 +250,57 @@ fn angular_rate_only_marks_orientation_and_acceleration_unknown() {
     );
     assert_eq!(imu.orientation.w, 1.0);
 }
+
+/// The stamp-and-rate reader agrees with the full decoder on every well-formed Imu (frame ids of
+/// every length across the alignment, padding, negative seconds) and gives up, leaving the
+/// error to the full decoder, on every buffer the full decoder refuses: each cut, extra
+/// bytes, a frame id without its NUL or not UTF-8, big-endian CDR.
+#[test]
+fn stamp_and_rate_read_in_place_as_the_full_decoder_reads_them() {
+    let mut checked = 0;
+    for frame in ["", "a", "imu0", "base_link", "gimbal_payload_x", "ünïcödé"] {
+        for sec in [0, 1_403_715_273, -5] {
+            let mut imu = sample_imu();
+            imu.header.frame_id = frame.to_string();
+            imu.header.stamp.sec = sec;
+            let bytes = encode_cdr(&imu);
+            let full: Imu = decode_cdr(&bytes).unwrap();
+            let v = full.angular_velocity;
+            assert_eq!(
+                Imu::stamp_and_rate_from_cdr(&bytes),
+                Some((full.header.stamp, [v.x, v.y, v.z])),
+                "{frame:?} {sec}"
+            );
+            // Every cut and every extra length: in place only where the decoder agrees.
+            for end in 0..bytes.len() + 8 {
+                let mut b = bytes.clone();
+                b.resize(end, 0);
+                let fast = Imu::stamp_and_rate_from_cdr(&b);
+                match decode_cdr::<Imu>(&b) {
+                    Ok(ok) => {
+                        let v = ok.angular_velocity;
+                        assert!(
+                            fast.is_none() || fast == Some((ok.header.stamp, [v.x, v.y, v.z])),
+                            "{frame:?} {end}"
+                        );
+                    }
+                    Err(_) => assert_eq!(fast, None, "{frame:?} cut at {end}"),
+                }
+                checked += 1;
+            }
+        }
+    }
+    // A frame id without its NUL, or not UTF-8: the decoder's business.
+    let bytes = encode_cdr(&sample_imu());
+    let mut no_nul = bytes.clone();
+    no_nul[4 + 12 + 4] = b'x';
+    let mut bad_utf8 = bytes.clone();
+    bad_utf8[4 + 12] = 0xff;
+    let mut big_endian = vec![0x00, 0x00, 0x00, 0x00];
+    big_endian.extend(cdr_encoding::to_vec::<Imu, BigEndian>(&sample_imu()).expect("encodes"));
+    assert!(decode_cdr::<Imu>(&big_endian).is_ok());
+    for b in [no_nul, bad_utf8, big_endian] {
+        assert_eq!(Imu::stamp_and_rate_from_cdr(&b), None);
+    }
+    assert!(checked > 1000);
+}
