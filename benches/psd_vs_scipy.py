@@ -67,14 +67,23 @@ def bag_info_bench(tmp, repeats):
     return info
 
 
-def best_of(fn, repeats):
-    best = float("inf")
-    out = None
+def median_time(fn, repeats):
+    """Median wall time of `fn()` over `repeats` calls, s, and its last result."""
+    times, out = [], None
     for _ in range(repeats):
         t = time.perf_counter()
         out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+        times.append(time.perf_counter() - t)
+    return sorted(times)[len(times) // 2], out
+
+
+def ours_welch(cmd, repeats):
+    """Median of the first call's and of the warm (second) call's time of our Welch, each run
+    a fresh welch_file process."""
+    runs = [json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+            for _ in range(repeats)]
+    med = lambda k: sorted(r[k] for r in runs)[len(runs) // 2]
+    return med("seconds"), med("warm_seconds")
 
 
 def main():
@@ -107,23 +116,28 @@ def main():
         psd = []
         for nperseg in a.nperseg:
             noverlap = nperseg // 2
-            scipy_s, (_, ref) = best_of(lambda: scipy.signal.welch(
+            welch = lambda: scipy.signal.welch(
                 x, fs=a.fs, window=a.window, nperseg=nperseg, noverlap=noverlap,
-                detrend=False if a.detrend == "none" else a.detrend), a.repeats)
-            ours_runs = []
-            for _ in range(a.repeats):
-                r = subprocess.run([REL / "examples" / "welch_file", inp, str(a.fs), str(nperseg),
-                                    str(noverlap), a.window, a.detrend, out],
-                                   check=True, capture_output=True, text=True)
-                ours_runs.append(json.loads(r.stdout)["seconds"])
-            ours_s = min(ours_runs)
+                detrend=False if a.detrend == "none" else a.detrend)
+            scipy_s, (_, ref) = median_time(welch, a.repeats)
+            # scipy with as many FFT workers as we use threads (its default is one).
+            with scipy.fft.set_workers(2):
+                scipy2_s, _ = median_time(welch, a.repeats)
+            cmd = [REL / "examples" / "welch_file", inp, str(a.fs), str(nperseg), str(noverlap),
+                   a.window, a.detrend, out]
+            ours_s, ours_warm_s = ours_welch(cmd, a.repeats)
+            # Ours on one core (the thread count follows the process's CPU affinity).
+            ours1_s, ours1_warm_s = ours_welch(["taskset", "-c", "0", *cmd], a.repeats)
             ours = np.fromfile(out, dtype="<f8")
             lo = 1 if a.detrend == "constant" else 0  # DC is round-off of zero after detrending
             rel = float(np.max(np.abs(ours[lo:] - ref[lo:]) / np.abs(ref[lo:])))
             psd.append({
                 "samples": a.samples, "fs_hz": a.fs, "nperseg": nperseg, "noverlap": noverlap,
                 "window": a.window, "detrend": a.detrend, "repeats": a.repeats,
-                "scipy_seconds": scipy_s, "eots_seconds": ours_s, "speedup": scipy_s / ours_s,
+                "scipy_seconds": scipy_s, "scipy_2_workers_seconds": scipy2_s,
+                "eots_seconds": ours_s, "eots_warm_seconds": ours_warm_s,
+                "eots_1_thread_seconds": ours1_s, "eots_1_thread_warm_seconds": ours1_warm_s,
+                "speedup_2_vs_2": scipy2_s / ours_s, "speedup_1_vs_1": scipy_s / ours1_s,
                 "max_relative_difference": rel, "equal_within_1e-9": rel < 1e-9,
             })
 
@@ -152,9 +166,20 @@ def main():
             c = bode["axes"][axis]["controllers"]["pi_lpf_lead"]
             tf = scipy.signal.lti(np.array(c["num"]) * 0.0017, c["den"])
             scipy.signal.lsim(tf, u, t)
-    lsim_s, _ = best_of(lsim_two_axes, a.repeats)
+    lsim_s, _ = median_time(lsim_two_axes, a.repeats)
     sim["scipy_lsim_linear_two_axes_s"] = lsim_s
     sim["eots_loop_vs_lsim"] = lsim_s / sim["loop_s"]
+    # The fast Python route for the same linear response: the transfer function Tustin-
+    # discretized at the plant rate and run by lfilter (a recursion in C).
+    def lfilter_two_axes():
+        for axis in ["pan", "tilt"]:
+            c = bode["axes"][axis]["controllers"]["pi_lpf_lead"]
+            b, a_, _ = scipy.signal.cont2discrete((np.array(c["num"]) * 0.0017, c["den"]),
+                                                  1e-4, method="bilinear")
+            scipy.signal.lfilter(np.ravel(b), a_, u)
+    lfilter_s, _ = median_time(lfilter_two_axes, a.repeats)
+    sim["scipy_lfilter_linear_two_axes_s"] = lfilter_s
+    sim["eots_loop_vs_lfilter"] = lfilter_s / sim["loop_s"]
 
     result = {
         "scipy_version": scipy.__version__, "numpy_version": np.__version__,
@@ -166,19 +191,26 @@ def main():
         print(json.dumps(result))
         return
     print(f"Welch PSD of the same {a.samples} samples, {a.window}, 50 % overlap, "
-          f"detrend={a.detrend}, best of {a.repeats}; scipy {scipy.__version__} (one thread) "
-          f"vs eots ({os.cpu_count()} threads)")
-    print(f"  {'nperseg':>8}  {'scipy_ms':>9}  {'eots_ms':>8}  {'speedup':>7}  max_rel_diff")
+          f"detrend={a.detrend}, median of {a.repeats}; scipy {scipy.__version__} with 1 and 2 "
+          f"FFT workers, eots on 1 core and on {os.cpu_count()} (first call of a fresh process, "
+          f"warm second call in brackets)")
+    print(f"  {'nperseg':>8}  {'scipy_1_ms':>10}  {'eots_1_ms':>16}  {'1v1':>5}  {'scipy_2_ms':>10}"
+          f"  {'eots_2_ms':>16}  {'2v2':>5}  max_rel_diff")
     for p in psd:
-        print(f"  {p['nperseg']:>8}  {p['scipy_seconds']*1e3:>9.1f}  {p['eots_seconds']*1e3:>8.1f}"
-              f"  {p['speedup']:>6.1f}x  {p['max_relative_difference']:.1e}"
+        print(f"  {p['nperseg']:>8}  {p['scipy_seconds']*1e3:>10.1f}  "
+              f"{p['eots_1_thread_seconds']*1e3:>7.1f} ({p['eots_1_thread_warm_seconds']*1e3:>6.1f})"
+              f"  {p['speedup_1_vs_1']:>4.1f}x  {p['scipy_2_workers_seconds']*1e3:>10.1f}  "
+              f"{p['eots_seconds']*1e3:>7.1f} ({p['eots_warm_seconds']*1e3:>6.1f})  "
+              f"{p['speedup_2_vs_2']:>4.1f}x  {p['max_relative_difference']:.1e}"
               f"{'' if p['equal_within_1e-9'] else '  NOT EQUAL within 1e-9'}")
     print(f"Two-axis stabilization loop (1 kHz control, 10 kHz stick-slip plant), "
           f"{sim['duration_s']} s, best of {a.repeats}: "
           f"{sim['loop_s']*1e3:.0f} ms = {sim['loop_realtime_factor']:.0f}x real time; with the "
           f"Eq. 3 synthesis of both base rates at 10 kHz ({sim['synthesis_s']*1e3:.0f} ms) "
           f"{sim['with_synthesis_realtime_factor']:.0f}x; scipy.signal.lsim of "
-          f"the linear response alone: {lsim_s*1e3:.0f} ms ({sim['eots_loop_vs_lsim']:.1f}x our loop)")
+          f"the linear response alone: {lsim_s*1e3:.0f} ms ({sim['eots_loop_vs_lsim']:.1f}x our loop), "
+          f"scipy.signal.lfilter of it Tustin-discretized: {lfilter_s*1e3:.0f} ms "
+          f"({sim['eots_loop_vs_lfilter']:.2f}x our nonlinear loop)")
     print(f"MCAP Imu decoding: {decode['messages']} messages in {decode['seconds']*1e3:.1f} ms "
           f"= {decode['messages_per_s']/1e6:.2f} M messages/s")
     print(print_bag_info(info))

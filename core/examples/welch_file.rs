@@ -4,8 +4,10 @@
 //! cargo run --release -p eots-core --example welch_file -- IN.f64 FS NPERSEG NOVERLAP WINDOW DETREND OUT.f64
 //! ```
 //! WINDOW: boxcar|hann|hamming|blackman, DETREND: none|constant. Writes the one-sided density
-//! (bins 0..=NPERSEG/2) to OUT.f64 and prints `{"seconds": …, "segments": …}`: the time of the
-//! PSD computation alone (file I/O excluded), as scipy's is timed in the bench script.
+//! (bins 0..=NPERSEG/2) to OUT.f64 and prints `{"seconds": …, "warm_seconds": …, "segments": …}`:
+//! the time of the PSD computation alone (file I/O excluded), as scipy's is timed in the bench
+//! script, of the process's first call and of the same call again (warm: FFT plans and
+//! allocations made).
 
 use std::time::Instant;
 
@@ -56,7 +58,14 @@ fn main() {
     let start = Instant::now();
     let psd = welch.psd(&x, fs).unwrap_or_else(|e| fail(&e.to_string()));
     let seconds = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    let again = welch.psd(&x, fs).unwrap_or_else(|e| fail(&e.to_string()));
+    let warm_seconds = start.elapsed().as_secs_f64();
+    assert_eq!(again.density, psd.density, "the same call, the same bits");
     let out: Vec<u8> = psd.density.iter().flat_map(|v| v.to_le_bytes()).collect();
     std::fs::write(&a[7], out).unwrap_or_else(|e| fail(&format!("{}: {e}", a[7])));
-    println!("{{\"seconds\": {seconds}, \"segments\": {}}}", psd.segments);
+    println!(
+        "{{\"seconds\": {seconds}, \"warm_seconds\": {warm_seconds}, \"segments\": {}}}",
+        psd.segments
+    );
 }
