@@ -68,9 +68,13 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     }
     let loaded = load_config(args.config.as_deref())?;
     let mut tuned = loaded.config.clone();
+    // Each axis' search on a core of its own (independent: the same bits as one after the other).
+    let searched = eots_core::parallel::on_threads(GimbalAxis::ALL, |axis| {
+        tune_axis(&loaded.config, &loaded.profile, axis, &limits)
+    });
     let mut results = Vec::new();
-    for axis in GimbalAxis::ALL {
-        let r = tune_axis(&loaded.config, &loaded.profile, axis, &limits)?;
+    for (axis, r) in GimbalAxis::ALL.into_iter().zip(searched) {
+        let r = r?;
         tuned.axis_mut(axis).controller = r.after.controller;
         results.push((axis, r));
     }
