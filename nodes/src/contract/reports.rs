@@ -82,6 +82,8 @@ pub struct LockstepStats {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RealtimeStats {
     pub periods: u64,
+    /// Times the plant started a period more than a period late (once per hiccup: the periods
+    /// it then runs back to back to catch up are not counted again).
     pub missed_cycles: u64,
     pub commands_refused: u64,
     /// Gyro publish → effort command received, µs.

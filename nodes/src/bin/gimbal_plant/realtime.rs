@@ -104,6 +104,8 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     let mut t0_ns = wall_ns();
     out.origin_ns = t0_ns;
     let mut k = 0u64;
+    // Running periods back to back after a late one, until on time again.
+    let mut catching_up = false;
     let at_rest = node.param_bool("base_at_rest");
     while node.running() && (periods == 0 || k < periods) {
         while let Ok(Some((imu, _))) = base_sub.take() {
@@ -178,15 +180,19 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
         next += period;
         let now = Instant::now();
         if now > next + period {
-            stats.missed_cycles += 1;
-            // The plant itself ran late (not scheduled, a host hiccup): told apart from a
-            // stream that stalled while the plant ran.
             let late = now - next;
-            if late > OVERRUN_LISTED {
-                stats.overruns.push(Overrun {
-                    at_unix_s: now_unix_s(),
-                    late_ms: late.as_secs_f64() * 1e3,
-                });
+            // The plant itself ran late (not scheduled, a host hiccup): told apart from a
+            // stream that stalled while the plant ran. Counted and listed once per hiccup, not
+            // again for each period it catches up.
+            if !catching_up {
+                stats.missed_cycles += 1;
+                if late > OVERRUN_LISTED {
+                    stats.overruns.push(Overrun {
+                        at_unix_s: now_unix_s(),
+                        late_ms: late.as_secs_f64() * 1e3,
+                    });
+                }
+                catching_up = true;
             }
             if late > MAX_CATCH_UP {
                 node.warn(&format!(
@@ -196,7 +202,10 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                 t0_ns += late.as_nanos() as i64;
                 out.origin_ns = t0_ns;
                 next = now;
+                catching_up = false;
             }
+        } else {
+            catching_up = false;
         }
         // Sleep to the next period, waking for each command to stamp its arrival.
         loop {
