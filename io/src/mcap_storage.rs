@@ -154,8 +154,17 @@ struct ChunkPlan {
     summary_start: u64,
 }
 
-/// Chunks read into memory and decompressed per round (each worker takes every other one).
+/// Chunks read into memory and decompressed per round (each worker takes a run of them).
 const CHUNKS_PER_ROUND: usize = 8;
+
+/// The record at the start of `bytes` (opcode, length, body), as (opcode, body, the bytes after
+/// it); `None` when the bytes end before its header or its body.
+fn next_record(bytes: &[u8]) -> Option<(u8, &[u8], &[u8])> {
+    let (&op, rest) = bytes.split_first()?;
+    let (len, rest) = rest.split_first_chunk::<8>()?;
+    let len = usize::try_from(u64::from_le_bytes(*len)).ok()?;
+    (len <= rest.len()).then(|| (op, &rest[..len], &rest[len..]))
+}
 
 /// Where in a chunk's decompressed records each message of the wanted channels is: (channel
 /// id, log time, payload range).
@@ -247,30 +256,26 @@ fn chunk_messages(
     let mut rest = &plain[..];
     while !rest.is_empty() {
         let at = plain.len() - rest.len();
-        let (op, len) = match rest {
-            [op, l @ ..] if l.len() >= 8 => (
-                *op,
-                u64::from_le_bytes(l[..8].try_into().unwrap_or_default()),
-            ),
-            _ => return Err(McapError::UnexpectedEoc),
-        };
-        let body = usize::try_from(len)
-            .ok()
-            .and_then(|n| rest.get(9..9usize.checked_add(n)?))
-            .ok_or(McapError::RecordTooLarge { opcode: op, len })?;
+        let (op, body, after) = next_record(rest).ok_or_else(|| match rest.get(..9) {
+            // A whole header whose length runs past the chunk.
+            Some(head) => McapError::RecordTooLarge {
+                opcode: head[0],
+                len: u64::from_le_bytes(head[1..9].try_into().unwrap_or_default()),
+            },
+            None => McapError::UnexpectedEoc,
+        })?;
         if op == mcap::records::op::MESSAGE {
             // channel_id u16, sequence u32, log_time u64, publish_time u64, then the payload.
-            let field = |at: usize, n: usize| body.get(at..at + n).ok_or(McapError::UnexpectedEoc);
-            let channel = u16::from_le_bytes(field(0, 2)?.try_into().unwrap_or_default());
-            let log_time = u64::from_le_bytes(field(6, 8)?.try_into().unwrap_or_default());
             if body.len() < 22 {
                 return Err(McapError::UnexpectedEoc);
             }
+            let channel = u16::from_le_bytes([body[0], body[1]]);
+            let log_time = u64::from_le_bytes(body[6..14].try_into().unwrap_or_default());
             if wanted(channel) {
                 out.push((channel, log_time, at + 9 + 22..at + 9 + body.len()));
             }
         }
-        rest = &rest[9 + body.len()..];
+        rest = after;
     }
     Ok(out)
 }
@@ -354,17 +359,7 @@ impl<R: Read + Seek> McapStorage<R> {
                 .map_err(|err| io_error(&name, err))?;
             let mut rest = &bytes[..];
             while !rest.is_empty() {
-                let (op, len) = match rest {
-                    [op, l @ ..] if l.len() >= 8 => (
-                        *op,
-                        u64::from_le_bytes(l[..8].try_into().unwrap_or_default()),
-                    ),
-                    _ => return Ok(None),
-                };
-                let Some(body) = usize::try_from(len)
-                    .ok()
-                    .and_then(|len| rest.get(9..9 + len))
-                else {
+                let Some((op, body, after)) = next_record(rest) else {
                     return Ok(None);
                 };
                 match op {
@@ -376,7 +371,7 @@ impl<R: Read + Seek> McapStorage<R> {
                     }
                     _ => {}
                 }
-                rest = &rest[9 + body.len()..];
+                rest = after;
             }
         }
         let channels: HashMap<u16, (TopicDesc, bool)> = plan
