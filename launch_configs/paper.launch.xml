@@ -13,7 +13,7 @@
   <arg name="bag_path" default="bags/ros2_launch_run.mcap" description="the recorder's MCAP file"/>
   <node pkg="eots_nodes" exec="recorder" name="recorder" output="screen">
     <param name="use_sim_time" value="true"/>
-    <param name="topics" value="[/disturbance/imu, /gimbal/gyro, /gimbal/joint_states, /gimbal/effort_command, /gimbal/los_error, /los/statistics, /los/psd]"/>
+    <param name="topics" value="[/disturbance/imu, /disturbance/imu_batch, /gimbal/gyro, /gimbal/joint_states, /gimbal/effort_command, /gimbal/los_error, /los/statistics, /los/psd]"/>
     <param name="path" value="$(var bag_path)"/>
   </node>
   <node pkg="eots_nodes" exec="los_analyzer" name="los_analyzer" output="screen" on_exit="shutdown">

@@ -14,7 +14,8 @@ record:
   enabled: true
   out_dir: ../bags              # a folder run-<date>-<time> is made inside
   topics:
-    - /disturbance/imu
+    - /disturbance/imu               # the drone's rate, a sample per message (real time)
+    - /disturbance/imu_batch         # ... a control period per message (lockstep)
     - /gimbal/gyro
     - /gimbal/joint_states
     - /gimbal/effort_command

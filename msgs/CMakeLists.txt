@@ -8,13 +8,15 @@ project(eots_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/IdentificationSample.msg"
+  "msg/ImuBatch.msg"
   "msg/LosError.msg"
   "msg/LosStatistics.msg"
   "msg/PsdFrame.msg"
-  DEPENDENCIES std_msgs
+  DEPENDENCIES std_msgs sensor_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -102,7 +102,7 @@ pub enum ReadErrorKind {
          is supported"
     )]
     UnsupportedSerialization { topic: String, format: String },
-    #[error("topic '{topic}' is {type_name}, not sensor_msgs/msg/Imu")]
+    #[error("topic '{topic}' is {type_name}, not sensor_msgs/msg/Imu (nor eots_msgs/msg/ImuBatch)")]
     WrongType { topic: String, type_name: String },
     #[error("no sensor_msgs/msg/Imu topic named '{topic}'; Imu topics: {}", list(.imu_topics))]
     UnknownTopic {

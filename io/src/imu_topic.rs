@@ -5,8 +5,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use eots_core::series::RateSeries;
+use eots_msgs::builtin_interfaces::Time;
+use eots_msgs::eots_msgs::ImuBatch;
 use eots_msgs::sensor_msgs::Imu;
-use eots_msgs::{CdrError, decode_cdr};
+use eots_msgs::{CdrError, decode_cdr, encode_cdr};
 
 use crate::progress::Progress;
 use crate::storage::{CDR, StorageReader, TopicDesc, check_format};
@@ -109,9 +111,50 @@ impl ImuSamples {
         self.header_ns.len()
     }
 
-    /// Decodes one CDR message received at `log_time_ns`: the stamp and the rate read from
-    /// their places where the message is well formed, else the full decoder (and its error).
-    pub fn push(&mut self, log_time_ns: i64, data: &[u8]) -> Result<(), ReadErrorKind> {
+    /// Decodes one CDR message of `topic` received at `log_time_ns`: an Imu, or each sample
+    /// of an ImuBatch in turn.
+    pub fn push(
+        &mut self,
+        topic: &TopicDesc,
+        log_time_ns: i64,
+        data: &[u8],
+    ) -> Result<(), ReadErrorKind> {
+        if !topic.is_imu_batch() {
+            return self.push_imu(log_time_ns, data);
+        }
+        let batch: ImuBatch = decode_cdr(data).map_err(|error| ReadErrorKind::DecodeAs {
+            topic: self.topic.clone(),
+            type_name: ImuBatch::TYPE_NAME.into(),
+            index: self.len() as u64,
+            error,
+        })?;
+        // One receive time for the batch: each sample's is that one moved by the sample's
+        // place in the batch (its stamp less the first's), so log times stay apart and in order.
+        let first_ns = batch.samples.first().map(|s| s.header.stamp.to_nanos());
+        for imu in &batch.samples {
+            let offset_ns = imu.header.stamp.to_nanos() - first_ns.unwrap_or(0);
+            let v = &imu.angular_velocity;
+            self.add(imu.header.stamp, log_time_ns + offset_ns, [v.x, v.y, v.z]);
+            if let Some(messages) = self.messages.as_mut() {
+                messages.push(encode_cdr(imu));
+            }
+        }
+        Ok(())
+    }
+
+    /// One sample: its stamp, receive time and rate.
+    fn add(&mut self, stamp: Time, log_time_ns: i64, rate: [f64; 3]) {
+        self.any_header_stamp |= !stamp.is_zero();
+        self.header_ns.push(stamp.to_nanos());
+        self.log_ns.push(log_time_ns);
+        for (axis, value) in self.rates_rad_s.iter_mut().zip(rate) {
+            axis.push(value);
+        }
+    }
+
+    /// One Imu: the stamp and the rate read from their places where the message is well
+    /// formed, else the full decoder (and its error).
+    fn push_imu(&mut self, log_time_ns: i64, data: &[u8]) -> Result<(), ReadErrorKind> {
         let (stamp, rate) = match Imu::stamp_and_rate_from_cdr(data) {
             Some(read) => read,
             None => {
@@ -125,12 +168,7 @@ impl ImuSamples {
                 (imu.header.stamp, [v.x, v.y, v.z])
             }
         };
-        self.any_header_stamp |= !stamp.is_zero();
-        self.header_ns.push(stamp.to_nanos());
-        self.log_ns.push(log_time_ns);
-        for (axis, value) in self.rates_rad_s.iter_mut().zip(rate) {
-            axis.push(value);
-        }
+        self.add(stamp, log_time_ns, rate);
         if let Some(messages) = self.messages.as_mut() {
             messages.push(data.to_vec());
         }
@@ -139,9 +177,9 @@ impl ImuSamples {
 
     /// Like [`Self::push`], but keeps the first problem for later instead of returning it: for
     /// topics read before we know which one will be chosen.
-    pub fn push_or_keep_error(&mut self, log_time_ns: i64, data: &[u8]) {
+    pub fn push_or_keep_error(&mut self, topic: &TopicDesc, log_time_ns: i64, data: &[u8]) {
         if self.error.is_none()
-            && let Err(err) = self.push(log_time_ns, data)
+            && let Err(err) = self.push(topic, log_time_ns, data)
         {
             self.error = Some(err);
         }
@@ -251,7 +289,7 @@ pub(crate) fn read_bag(
                     if !topic.type_name.is_empty() && !topic.is_imu() {
                         return Err(wrong_type(topic));
                     }
-                    acc.push(t, data)
+                    acc.push(topic, t, data)
                 }
                 None => {
                     let acc = candidates
@@ -260,7 +298,7 @@ pub(crate) fn read_bag(
                     if let Err(err) = check_format(topic) {
                         acc.keep_error(err);
                     }
-                    acc.push_or_keep_error(t, data);
+                    acc.push_or_keep_error(topic, t, data);
                     Ok(())
                 }
             },

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use eots_msgs::eots_msgs::ImuBatch;
 use eots_msgs::sensor_msgs::Imu;
 
 use crate::progress::Progress;
@@ -21,8 +22,14 @@ pub(crate) struct TopicDesc {
 }
 
 impl TopicDesc {
+    /// An IMU stream: `sensor_msgs/msg/Imu`, or its samples a batch per message
+    /// (`eots_msgs/msg/ImuBatch`, the suite's lockstep disturbance).
     pub fn is_imu(&self) -> bool {
-        self.type_name == Imu::TYPE_NAME
+        self.type_name == Imu::TYPE_NAME || self.is_imu_batch()
+    }
+
+    pub fn is_imu_batch(&self) -> bool {
+        self.type_name == ImuBatch::TYPE_NAME
     }
 }
 

@@ -73,6 +73,7 @@ const KNOWN: &[(&str, &str)] = &[
         "eots_msgs/IdentificationSample",
         include_str!("../msg/IdentificationSample.msg"),
     ),
+    ("eots_msgs/ImuBatch", include_str!("../msg/ImuBatch.msg")),
     ("eots_msgs/LosError", include_str!("../msg/LosError.msg")),
     (
         "eots_msgs/LosStatistics",

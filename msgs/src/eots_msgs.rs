@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::sensor_msgs::Imu;
 use crate::std_msgs::Header;
 
 /// `eots_msgs/msg/IdentificationSample`: one control period of a bench identification
@@ -30,6 +31,22 @@ impl IdentificationSample {
     /// Computed by `tools/type_hashes.py` (ROS 2's rosidl_generator_type_description).
     pub const TYPE_HASH: &'static str =
         "RIHS01_b558fd7acba218dda24420404fdd4c498d6b76f4624aac0719deaa59a60f5864";
+}
+
+/// `eots_msgs/msg/ImuBatch`: consecutive samples of one IMU stream in one message, each a whole
+/// `sensor_msgs/msg/Imu`: the drone's 10 kHz body rate a control period at a time in lockstep.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ImuBatch {
+    /// In stamp order; the next batch goes on after the last.
+    pub samples: Vec<Imu>,
+}
+
+impl ImuBatch {
+    pub const TYPE_NAME: &'static str = "eots_msgs/msg/ImuBatch";
+    pub const MSG_DEFINITION: &'static str = include_str!("../msg/ImuBatch.msg");
+    /// Computed by `tools/type_hashes.py` (ROS 2's rosidl_generator_type_description).
+    pub const TYPE_HASH: &'static str =
+        "RIHS01_1d81f178801b59f0357e232183561621529e7db53f772f80e7b7cb482f7e13ec";
 }
 
 /// `eots_msgs/msg/LosError`: the simulator's true line-of-sight error, the inertial angle of the

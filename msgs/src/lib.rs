@@ -117,6 +117,7 @@ ros_message!(
     px4_msgs::VehicleAngularVelocity,
     px4_msgs::VehicleAttitude,
     eots_msgs::IdentificationSample,
+    eots_msgs::ImuBatch,
     eots_msgs::LosError,
     eots_msgs::LosStatistics,
     eots_msgs::PsdFrame
@@ -146,8 +147,8 @@ pub fn type_hash(type_name: &str) -> Option<&'static str> {
         rosgraph_msgs::Clock,
         px4_msgs::VehicleAngularVelocity,
         px4_msgs::VehicleAttitude,
-        px4_msgs::VehicleAttitude,
         eots_msgs::IdentificationSample,
+        eots_msgs::ImuBatch,
         eots_msgs::LosError,
         eots_msgs::LosStatistics,
         eots_msgs::PsdFrame

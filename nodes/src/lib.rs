@@ -5,6 +5,7 @@
 //! building, the node registry, the stats files). The numerics live in `eots-core`; each node
 //! is a thin loop over it.
 
+pub mod base_stream;
 pub mod config;
 pub mod contract;
 pub mod controller_inputs;

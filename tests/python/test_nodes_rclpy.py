@@ -369,7 +369,7 @@ def test_lockstep_node_loop_equals_in_process_simulate(tmp_path, ros_domain_id):
                 # Analyzer, controller and source discovered (and on /clock) before the plant.
                 wait_for_endpoints(node, executor, {
                     "/gimbal/los_error": (0, 1), "/gimbal/gyro": (0, 1),
-                    "/gimbal/effort_command": (1, 0), "/disturbance/imu": (1, 0),
+                    "/gimbal/effort_command": (1, 0), "/disturbance/imu_batch": (1, 0),
                     "/clock": (0, 3)}, 15.0, nodes)
                 spin_for(executor, 0.5, nodes)
 

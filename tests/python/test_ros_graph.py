@@ -142,7 +142,7 @@ def test_every_endpoint_announces_its_type_hash(tmp_path, ros_domain_id):
 
     ours = _msgs_type_hashes()
     assert len(ours) >= 10, ours
-    loop_topics = ["/disturbance/imu", "/gimbal/gyro", "/gimbal/joint_states",
+    loop_topics = ["/disturbance/imu", "/disturbance/imu_batch", "/gimbal/gyro", "/gimbal/joint_states",
                    "/gimbal/effort_command", "/gimbal/los_error", "/los/statistics",
                    "/los/psd", "/clock"]
     with Nodes(tmp_path, ros_domain_id) as nodes:

@@ -79,7 +79,10 @@ fn lockstep_launch_equals_the_in_process_simulation_and_records_the_run() {
     ] {
         assert_eq!(count(topic), Some(7000), "{topic}");
     }
-    assert!(count("/disturbance/imu").unwrap() >= 70_001);
+    // The drone's rate a control period per message (10 samples of the 10 kHz stream), the
+    // one-sample topic recorded too but silent in lockstep.
+    assert!(count("/disturbance/imu_batch").unwrap() >= 7_001);
+    assert_eq!(count("/disturbance/imu"), Some(0));
     assert!(
         std::path::Path::new(bag)
             .with_file_name("metadata.yaml")

@@ -55,7 +55,7 @@ fn check_json_lists_the_shipped_runs_with_every_parameter_and_its_origin() {
         .canonicalize()
         .unwrap();
     for (cfg, lockstep, duration, topics) in [
-        ("paper_launch.yaml", true, 20.0, 7),
+        ("paper_launch.yaml", true, 20.0, 8),
         ("realtime_launch.yaml", false, 15.0, 5),
     ] {
         let r = check_json(Some(&root.join("launch_configs").join(cfg)), &nodes, &[]);

@@ -10,6 +10,7 @@ mod bag_resume;
 mod bag_split;
 mod bag_writer;
 mod bags;
+mod imu_batch;
 mod in_memory;
 mod real_flights;
 mod recover;

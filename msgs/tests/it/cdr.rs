@@ -2,7 +2,7 @@
 
 use byteorder::BigEndian;
 use eots_msgs::builtin_interfaces::Time;
-use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, ImuBatch, LosError, LosStatistics, PsdFrame};
 use eots_msgs::geometry_msgs::{Quaternion, Vector3};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::rosgraph_msgs::Clock;
@@ -228,6 +228,7 @@ fn every_type_has_a_complete_schema() {
     check::<Clock>();
     check::<VehicleAngularVelocity>();
     check::<IdentificationSample>();
+    check::<ImuBatch>();
     check::<LosError>();
     check::<LosStatistics>();
     check::<PsdFrame>();

@@ -4,7 +4,7 @@
 use std::collections::HashSet;
 
 use eots_msgs::builtin_interfaces::Time;
-use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, ImuBatch, LosError, LosStatistics, PsdFrame};
 use eots_msgs::geometry_msgs::{Quaternion, Vector3, Vector3Stamped};
 use eots_msgs::px4_msgs::VehicleAngularVelocity;
 use eots_msgs::rosgraph_msgs::Clock;
@@ -28,6 +28,7 @@ macro_rules! for_every_type {
         $check::<Clock>();
         $check::<VehicleAngularVelocity>();
         $check::<IdentificationSample>();
+        $check::<ImuBatch>();
         $check::<LosError>();
         $check::<LosStatistics>();
         $check::<PsdFrame>();
@@ -126,6 +127,17 @@ impl Sample for Imu {
         imu.orientation = Quaternion::sample();
         imu.linear_acceleration = Vector3::sample();
         imu
+    }
+}
+
+impl Sample for ImuBatch {
+    fn sample() -> Self {
+        let mut second = Imu::sample();
+        second.header.stamp.nanosec += 100_000;
+        second.angular_velocity.z = -0.4;
+        ImuBatch {
+            samples: vec![Imu::sample(), second],
+        }
     }
 }
 
@@ -655,11 +667,12 @@ fn type_names_and_hashes_are_unique() {
         Clock,
         VehicleAngularVelocity,
         IdentificationSample,
+        ImuBatch,
         LosError,
         LosStatistics,
         PsdFrame
     );
-    assert_eq!(count, 16);
+    assert_eq!(count, 17);
 }
 
 #[test]

@@ -16,9 +16,11 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use eots_core::gimbal_config::GimbalConfig;
 use eots_core::kinematics::AttitudeIntegrator;
 use eots_core::series::RateSeries;
 use eots_core::synth::{SineStream, SynthMethod, synthesize};
+use eots_msgs::eots_msgs::ImuBatch;
 use eots_msgs::px4_msgs::{VehicleAngularVelocity, VehicleAttitude};
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::Imu;
@@ -58,6 +60,12 @@ fn specs() -> Vec<ParamSpec> {
             "stop after this much signal time, s (0: endless)",
         )
         .range(0.0, 1e9),
+        params::integer(
+            "batch_samples",
+            -1,
+            "synth: samples per eots_msgs/ImuBatch on disturbance/imu_batch (0: each sample its own sensor_msgs/Imu on disturbance/imu; -1: one control period of the config per batch on sim time, 0 on the wall clock)",
+        )
+        .int_range(-1, 1_000_000),
         params::double(
             "lookahead_s",
             0.02,
@@ -145,14 +153,114 @@ fn main() {
 
 fn run() -> Result<(), NodeError> {
     let mut node = RosNode::start(NAME, &specs(), Arc::new(validate))?;
-    let out = node.publisher::<Imu>(
-        topics::BASE_IMU,
-        topics::offered_qos(topics::BASE_IMU, node.use_sim_time()),
-    )?;
-    match node.param_string("mode").as_str() {
-        "synth" => synth(&mut node, &out),
+    let mode = node.param_string("mode");
+    if mode == "synth" {
+        return synth(&mut node);
+    }
+    let out = imu_publisher(&mut node)?;
+    match mode.as_str() {
         "replay" => replay(&mut node, &out),
         _ => relay(&mut node, &out),
+    }
+}
+
+/// The one-sample-per-message output, `disturbance/imu`.
+fn imu_publisher(node: &mut RosNode) -> Result<Publisher<Imu>, NodeError> {
+    let qos = topics::offered_qos(topics::BASE_IMU, node.use_sim_time());
+    node.publisher::<Imu>(topics::BASE_IMU, qos)
+}
+
+/// Where synthesized samples go: each its own `Imu`, or gathered into `ImuBatch`es of `size`.
+enum SampleOut {
+    Single(Publisher<Imu>),
+    Batched {
+        publisher: Publisher<ImuBatch>,
+        size: usize,
+        pending: Vec<Imu>,
+    },
+}
+
+impl SampleOut {
+    /// The output `batch_samples` asks for (`-1`: one control period of `cfg` per batch on sim
+    /// time, single samples on the wall clock).
+    fn new(node: &mut RosNode, cfg: &GimbalConfig) -> Result<Self, NodeError> {
+        let size = match node.param_i64("batch_samples") {
+            -1 if node.use_sim_time() => {
+                (cfg.plant_rate_hz / cfg.loop_rate_hz).round().max(1.0) as usize
+            }
+            n if n > 0 => n as usize,
+            _ => 0,
+        };
+        if size == 0 {
+            return Ok(SampleOut::Single(imu_publisher(node)?));
+        }
+        let qos = topics::offered_qos(topics::BASE_IMU_BATCH, node.use_sim_time());
+        Ok(SampleOut::Batched {
+            publisher: node.publisher::<ImuBatch>(topics::BASE_IMU_BATCH, qos)?,
+            size,
+            pending: Vec::with_capacity(size),
+        })
+    }
+
+    /// Samples per message.
+    fn size(&self) -> usize {
+        match self {
+            SampleOut::Single(_) => 1,
+            SampleOut::Batched { size, .. } => *size,
+        }
+    }
+
+    /// A batch is begun and not yet sent.
+    fn holds_samples(&self) -> bool {
+        matches!(self, SampleOut::Batched { pending, .. } if !pending.is_empty())
+    }
+
+    fn topic(&self) -> &'static str {
+        match self {
+            SampleOut::Single(_) => topics::BASE_IMU,
+            SampleOut::Batched { .. } => topics::BASE_IMU_BATCH,
+        }
+    }
+
+    /// Sends `imu`, or holds it until its batch is full.
+    fn push(&mut self, imu: Imu) -> Result<(), String> {
+        match self {
+            SampleOut::Single(p) => p.publish(imu).map_err(|e| format!("{e:?}")),
+            SampleOut::Batched { size, pending, .. } => {
+                pending.push(imu);
+                if pending.len() < *size {
+                    return Ok(());
+                }
+                self.flush()
+            }
+        }
+    }
+
+    /// Sends what a batch holds so far (the end of the stream).
+    fn flush(&mut self) -> Result<(), String> {
+        match self {
+            SampleOut::Batched {
+                publisher,
+                pending,
+                size,
+            } if !pending.is_empty() => {
+                let samples = std::mem::replace(pending, Vec::with_capacity(*size));
+                publisher
+                    .publish(ImuBatch { samples })
+                    .map_err(|e| format!("{e:?}"))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Waits for a matched reader of the output (see [`wait_for_readers`]).
+    fn wait_for_readers(&self, node: &RosNode, doing: &str) {
+        match self {
+            SampleOut::Single(p) => wait_for_readers(node, p, self.topic(), doing),
+            SampleOut::Batched { publisher, .. } => {
+                wait_for_readers(node, publisher, self.topic(), doing)
+            }
+        }
     }
 }
 
@@ -182,9 +290,10 @@ impl Generator {
     }
 }
 
-fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
+fn synth(node: &mut RosNode) -> Result<(), NodeError> {
     let loaded = config::load(&node.param_string("config_file")).map_err(NodeError)?;
     let cfg = &loaded.config;
+    let mut out = SampleOut::new(node, cfg)?;
     let rate_hz = match node.param_f64("rate_hz") {
         r if r > 0.0 => r,
         _ => cfg.plant_rate_hz,
@@ -228,10 +337,14 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     let mut waiter = Waiter::new()?;
     let mut clock = NodeClock::new(node, &mut waiter)?;
     node.info(&format!(
-        "synthesizing {} ({}, seed {seed}) at {rate_hz} Hz on {}{}",
+        "synthesizing {} ({}, seed {seed}) at {rate_hz} Hz on {}{}{}",
         loaded.name,
         cfg.disturbance.method.name(),
-        node.resolve(topics::BASE_IMU),
+        node.resolve(out.topic()),
+        match out.size() {
+            1 => String::new(),
+            n => format!(", {n} samples per message"),
+        },
         if clock.is_sim() {
             ", ahead of /clock"
         } else {
@@ -247,7 +360,7 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         // Every reader must take the stream from its first sample: the plant's base and the
         // controller's INS each integrate the drone's angle from there (a volatile stream
         // gives a late reader only what comes after it matched).
-        wait_for_readers(node, out, "synthesizing");
+        out.wait_for_readers(node, "synthesizing");
     }
     // In real time each sample is published `lookahead_s` before its stamp, the first too.
     let start_wall = wall_ns() + lookahead_ns;
@@ -258,17 +371,21 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         // step, from rest, whatever instant its own grid puts between the two samples.
         let at_rest = header(start_wall - stamp(1), &frame);
         let level = attitude.push_xyzw([0.0; 3]);
-        let _ = out.publish(Imu::attitude_and_rate(at_rest, level, [0.0; 3]));
+        let _ = out.push(Imu::attitude_and_rate(at_rest, level, [0.0; 3]));
     }
     let mut n = 0usize;
     while node.running() && last.is_none_or(|l| n <= l) {
-        // Publish everything due: up to /clock plus the lookahead, or the wall time elapsed.
+        // Publish everything due: up to /clock plus the lookahead, or the wall time elapsed; a
+        // batch whole once its first sample is due.
         let due_ns = if clock.is_sim() {
             clock.now_ns().unwrap_or(0) + lookahead_ns
         } else {
             start.elapsed().as_nanos() as i64
         };
-        while stamp(n) <= due_ns && last.is_none_or(|l| n <= l) && node.running() {
+        while (stamp(n) <= due_ns || out.holds_samples())
+            && last.is_none_or(|l| n <= l)
+            && node.running()
+        {
             let t = if clock.is_sim() {
                 stamp(n)
             } else {
@@ -277,8 +394,8 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
             let rate = generator.sample(n);
             let q = attitude.push_xyzw(rate);
             let msg = Imu::attitude_and_rate(header(t, &frame), q, rate);
-            if let Err(e) = out.publish(msg) {
-                node.warn(&format!("publish failed: {e:?}"));
+            if let Err(e) = out.push(msg) {
+                node.warn(&format!("publish failed: {e}"));
             }
             n += 1;
         }
@@ -287,6 +404,9 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
         } else {
             std::thread::sleep(Duration::from_micros(500));
         }
+    }
+    if let Err(e) = out.flush() {
+        node.warn(&format!("publish failed: {e}"));
     }
     node.info(&format!("published {n} samples"));
     linger(node);
@@ -297,12 +417,17 @@ fn synth(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
 /// the reader, the reader may not have matched the writer yet (samples it does not take before
 /// this process ends are lost with the writer's history), and the other readers started with it
 /// match meanwhile.
-fn wait_for_readers(node: &RosNode, out: &Publisher<Imu>, doing: &str) {
+fn wait_for_readers<M: serde::Serialize>(
+    node: &RosNode,
+    out: &Publisher<M>,
+    topic: &str,
+    doing: &str,
+) {
     let wait = Duration::from_secs_f64(node.param_f64("wait_for_reader_s").max(0.0));
     if !node.wait_for_subscriber(out, wait) && node.running() {
         node.warn(&format!(
             "no reader of {} after {wait:?}: {doing} anyway",
-            node.resolve(topics::BASE_IMU)
+            node.resolve(topic)
         ));
     }
     std::thread::sleep(Duration::from_secs_f64(
@@ -358,7 +483,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     };
     let looping = node.param_bool("loop");
     let recorded = node.param_string("stamps") == "recorded";
-    wait_for_readers(node, out, "replaying");
+    wait_for_readers(node, out, topics::BASE_IMU, "replaying");
     node.info(&format!(
         "replaying {} ({}) from {}, {} samples, x{factor}{}",
         path,

@@ -21,7 +21,7 @@ use eots_io::{
     BagWriter, BagWriterOptions, Durability, History, OfferedQos, Reliability, SplitPolicy, TopicId,
 };
 use eots_msgs::RosMessage;
-use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, ImuBatch, LosError, LosStatistics, PsdFrame};
 use eots_msgs::geometry_msgs::Vector3Stamped;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
@@ -262,7 +262,7 @@ fn run() -> Result<(), NodeError> {
     if wanted.is_empty() {
         wanted = topics::SUITE
             .iter()
-            .take(5)
+            .take(6)
             .map(|t| t.name.to_string())
             .collect();
     }
@@ -332,6 +332,7 @@ fn run() -> Result<(), NodeError> {
         };
         let drain = match type_name.as_str() {
             Imu::TYPE_NAME => recorder_for::<Imu>(&mut node, &mut waiter, &rec)?,
+            ImuBatch::TYPE_NAME => recorder_for::<ImuBatch>(&mut node, &mut waiter, &rec)?,
             JointState::TYPE_NAME => recorder_for::<JointState>(&mut node, &mut waiter, &rec)?,
             Float64MultiArray::TYPE_NAME => {
                 recorder_for::<Float64MultiArray>(&mut node, &mut waiter, &rec)?

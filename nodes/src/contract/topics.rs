@@ -2,7 +2,7 @@
 //! The README's topic table is this file; [`SUITE`] is what every publisher, the recorder and
 //! `eots simulate --out` use ([`bag_qos`]: a profile as a bag records it).
 
-use eots_msgs::eots_msgs::{IdentificationSample, LosError, LosStatistics, PsdFrame};
+use eots_msgs::eots_msgs::{IdentificationSample, ImuBatch, LosError, LosStatistics, PsdFrame};
 use eots_msgs::geometry_msgs::Vector3Stamped;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
@@ -12,6 +12,10 @@ use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 
 /// Drone body angular rate (`sensor_msgs/msg/Imu`, frame `base_link`, x roll, y pitch, z yaw).
 pub const BASE_IMU: &str = "disturbance/imu";
+/// The same samples a batch at a time (`eots_msgs/msg/ImuBatch`): what the synthesizing source
+/// publishes in lockstep, one control period per message (10 samples of the 10 kHz stream), so
+/// the loop pays one DDS message per period for the drone's rate, not ten.
+pub const BASE_IMU_BATCH: &str = "disturbance/imu_batch";
 /// Payload gyro of the gimbal (`sensor_msgs/msg/Imu`, frame `gimbal_payload`: z pan, y tilt).
 pub const GYRO: &str = "gimbal/gyro";
 /// Pan and tilt joints (`sensor_msgs/msg/JointState`: position, velocity relative to the base,
@@ -57,10 +61,15 @@ pub struct SuiteTopic {
 
 /// Every topic the suite publishes: the one table the publishers and the recorder read, so a
 /// bag says what was offered even for a topic whose publisher it never saw.
-pub const SUITE: [SuiteTopic; 11] = [
+pub const SUITE: [SuiteTopic; 12] = [
     SuiteTopic {
         name: BASE_IMU,
         type_name: Imu::TYPE_NAME,
+        offered: loop_stream,
+    },
+    SuiteTopic {
+        name: BASE_IMU_BATCH,
+        type_name: ImuBatch::TYPE_NAME,
         offered: loop_stream,
     },
     SuiteTopic {

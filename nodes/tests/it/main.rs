@@ -15,3 +15,4 @@ mod relay_px4;
 mod replay;
 mod replay_roundtrip;
 mod synth_attitude;
+mod synth_batches;

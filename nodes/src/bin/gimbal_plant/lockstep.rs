@@ -1,6 +1,15 @@
-//! Lockstep: publish `/clock` and the period's gyro sample, wait for the controller's command
-//! for it and the disturbance samples the period spans, advance one period. Deterministic, and
-//! bit for bit `eots simulate` of the same config.
+//! Lockstep: publish the period's gyro sample, wait for the controller's command for it and the
+//! disturbance samples the period spans, advance one period. Deterministic, and bit for bit
+//! `eots simulate` of the same config.
+//!
+//! `/clock` goes out every `clock_period_s` of sim time (10 periods by default), not every
+//! period: each `/clock` wakes every node on sim time, and a wake-up per period cost the loop a
+//! third of its speed. What a node on sim time sees: its time stands at the last `/clock`, at most
+//! `clock_period_s` behind the stamps of the messages it gets (ros2 bag play's `--clock` does
+//! the same at 40 Hz); the stamps carry each period's exact time. Whoever needs the time to move
+//! gets it: the plant publishes `/clock` of the current period at once when it waits for
+//! disturbance samples (the synthesizing source publishes ahead of `/clock`), and repeats it
+//! while it waits for a command (a restarted controller learns from it which period to answer).
 
 use std::time::{Duration, Instant};
 
@@ -29,16 +38,16 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     } = p;
     let (periods, limits) = (*periods, *limits);
     let timeout = Duration::from_secs_f64(node.param_f64("lockstep_timeout_s"));
+    let clock_every = ((node.param_f64("clock_period_s") * cfg.loop_rate_hz).round() as u64).max(1);
     let sub = (cfg.plant_rate_hz / cfg.loop_rate_hz).round() as u64;
     let mut base = BaseBuffer::new(cfg.plant_rate_hz);
     let drain_base = |base: &mut BaseBuffer, node: &eots_nodes::runtime::RosNode| {
-        while let Ok(Some((imu, _))) = base_sub.take() {
+        base_sub.drain(|imu| {
             base.push(&imu).map_err(|e| {
                 node.error(&e);
                 NodeError(e)
-            })?;
-        }
-        Ok::<(), NodeError>(())
+            })
+        })
     };
     let at_rest = node.param_bool("base_at_rest");
     // Wait for the first disturbance sample to build the axes at rest on the moving base.
@@ -71,7 +80,11 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
         let clock = Clock {
             clock: Time::from_nanos(t_ns).unwrap_or_default(),
         };
-        let _ = out.clock.publish(clock);
+        // Whether this period's time has gone out on /clock.
+        let mut clock_told = k.is_multiple_of(clock_every);
+        if clock_told {
+            let _ = out.clock.publish(clock);
+        }
         out.publish(t_ns, &gimbal.start_period(k));
         // This period's command, then the disturbance over the period.
         let wait_from = Instant::now();
@@ -104,6 +117,7 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
             // /clock, so it answers this period's gyro sample and none of the history before it.
             if last_clock.elapsed() > CLOCK_REPEAT {
                 let _ = out.clock.publish(clock);
+                clock_told = true;
                 last_clock = Instant::now();
             }
             waiter.wait(Duration::from_millis(20));
@@ -126,6 +140,11 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                     "lockstep: disturbance samples up to {} missing",
                     n0 + sub
                 )));
+            }
+            // The source publishes up to /clock plus its lookahead: it may be waiting for us.
+            if !clock_told {
+                let _ = out.clock.publish(clock);
+                clock_told = true;
             }
             waiter.wait(Duration::from_millis(20));
         };

@@ -22,6 +22,7 @@ use eots_msgs::geometry_msgs::Vector3Stamped;
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::base_stream::BaseStream;
 use eots_nodes::config;
 use eots_nodes::contract::axes::{payload_gyro, tracker_error};
 use eots_nodes::contract::topics;
@@ -65,6 +66,12 @@ fn specs() -> Vec<ParamSpec> {
         )
         .range(1e-3, 60.0)
         .live(),
+        params::double(
+            "clock_period_s",
+            0.01,
+            "lockstep: publish /clock every this much sim time (rounded to whole periods; 0: every period), and at once whenever the plant waits for disturbance samples, s",
+        )
+        .range(0.0, 10.0),
         params::double(
             "lockstep_timeout_s",
             10.0,
@@ -130,7 +137,7 @@ struct Plant {
     periods: u64,
     /// Torque limits, [pan, tilt] N·m.
     limits: [f64; 2],
-    base_sub: Subscription<Imu>,
+    base_sub: BaseStream,
     effort_sub: Subscription<Float64MultiArray>,
     waiter: Waiter,
     out: Outputs,
@@ -167,11 +174,7 @@ fn run() -> Result<(), NodeError> {
         Float64MultiArray::TYPE_NAME,
         topics::loop_stream_reader(lockstep),
     )?;
-    let mut base_sub = node.subscription::<Imu>(
-        topics::BASE_IMU,
-        Imu::TYPE_NAME,
-        topics::loop_stream_reader(lockstep),
-    )?;
+    let mut base_sub = BaseStream::subscribe(&mut node, topics::loop_stream_reader(lockstep))?;
     let qos = |name: &str| topics::offered_qos(name, lockstep);
     let out = Outputs {
         clock: node.publisher::<Clock>(topics::CLOCK, qos(topics::CLOCK))?,
@@ -191,7 +194,7 @@ fn run() -> Result<(), NodeError> {
     // wake-ups, under SCHED_FIFO, took most of a core from the nodes beside the loop (the
     // recorder and the analyzer fell behind and lost samples).
     if lockstep {
-        waiter.watch(&mut base_sub)?;
+        base_sub.watch(&mut waiter)?;
     }
     node.info(&format!(
         "{}: {} mode, {}, loop {} Hz, plant {} Hz, {}",

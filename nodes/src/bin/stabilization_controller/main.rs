@@ -19,6 +19,7 @@ use eots_core::pointing::TrackerFrame;
 use eots_msgs::geometry_msgs::Vector3Stamped;
 use eots_msgs::sensor_msgs::{Imu, JointState};
 use eots_msgs::std_msgs::Float64MultiArray;
+use eots_nodes::base_stream::BaseStream;
 use eots_nodes::config;
 use eots_nodes::contract::axes;
 use eots_nodes::contract::reports::{ControllerStats, WallGap};
@@ -190,7 +191,7 @@ fn run() -> Result<(), NodeError> {
         None
     };
     let mut attitude_sub = if needs.attitude {
-        Some(node.subscription::<Imu>(topics::BASE_IMU, Imu::TYPE_NAME, stream_reader.clone())?)
+        Some(BaseStream::subscribe(&mut node, stream_reader.clone())?)
     } else {
         None
     };
@@ -220,7 +221,7 @@ fn run() -> Result<(), NodeError> {
         waiter.watch(s)?;
     }
     for s in attitude_sub.iter_mut() {
-        waiter.watch(s)?;
+        s.watch(&mut waiter)?;
     }
     for s in tracker_sub.iter_mut() {
         waiter.watch(s)?;
@@ -360,11 +361,12 @@ fn run() -> Result<(), NodeError> {
             }
         }
         for sub in attitude_sub.iter() {
-            while let Ok(Some((imu, _))) = sub.take() {
+            let _ = sub.drain(|imu| {
                 if axes::body_rates(&imu).iter().all(|x| x.is_finite()) {
                     inputs.imu(imu);
                 }
-            }
+                Ok::<(), ()>(())
+            });
         }
         for sub in tracker_sub.iter() {
             while let Ok(Some((f, _))) = sub.take() {
