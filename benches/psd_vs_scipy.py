@@ -7,6 +7,7 @@ import argparse
 import json
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -41,6 +42,34 @@ def median_of(cmd, repeats):
     return sorted(times)[len(times) // 2], out
 
 
+def peak_rss_mib(cmd):
+    """Peak resident memory of one run of `cmd`, MiB (GNU time's %M), or None without it."""
+    gnu_time = shutil.which("time") and pathlib.Path("/usr/bin/time")
+    if not gnu_time or not gnu_time.exists():
+        return None
+    r = subprocess.run([gnu_time, "-f", "%M", *map(str, cmd)], check=True,
+                       capture_output=True, text=True)
+    return int(r.stderr.strip().splitlines()[-1]) / 1024
+
+
+def standardize_bench(hour, repeats):
+    """`eots standardize` of the hour bag against benches/standardize_peer.py (rosbags and
+    scipy, the same computation), fresh processes, the band amplitudes compared."""
+    ours_cmd = [REL / "eots", "standardize", hour, "--json"]
+    peer_cmd = [sys.executable, ROOT / "benches" / "standardize_peer.py", hour]
+    ours_s, ours = median_of(ours_cmd, repeats)
+    peer_s, peer = median_of(peer_cmd, repeats)
+    ours, peer = json.loads(ours), json.loads(peer)
+    diff = max(abs(a - b["amplitude_peak_rad_s"]) / abs(b["amplitude_peak_rad_s"])
+               for axis in ("roll", "pitch", "yaw")
+               for a, b in zip(peer["axes"][axis]["amplitude_peak_rad_s"],
+                               ours["axes"][axis]["bands"]))
+    return {"eots_standardize_s": ours_s, "rosbags_scipy_s": peer_s,
+            "speedup_vs_rosbags_scipy": peer_s / ours_s,
+            "eots_peak_mib": peak_rss_mib(ours_cmd), "rosbags_scipy_peak_mib": peak_rss_mib(peer_cmd),
+            "max_relative_difference_of_band_amplitudes": diff}
+
+
 def bag_info_bench(tmp, repeats):
     # `eots info` on a one-hour 1 kHz Imu bag (3.6 M messages) against rosbags' reader, each
     # in a fresh process: from the MCAP summary, and with --verify (every chunk read and
@@ -54,6 +83,7 @@ def bag_info_bench(tmp, repeats):
     rosbags_s, theirs = median_of([sys.executable, "-c", ROSBAGS_INFO, hour], repeats)
     ours, verified, theirs = json.loads(ours), json.loads(verified), json.loads(theirs)
     info = {
+        "standardize": standardize_bench(hour, repeats),
         "bag": "eots synth 3600 s at 1 kHz (zstd)", "bytes": hour.stat().st_size,
         "messages": ours["message_count"], "repeats": repeats,
         "eots_info_s": ours_s, "eots_info_verify_s": verify_s, "rosbags_s": rosbags_s,
@@ -217,12 +247,19 @@ def main():
 
 
 def print_bag_info(info):
+    st = info["standardize"]
+    mib = lambda v: "?" if v is None else f"{v:.0f} MiB"
     return (f"Bag listing of a 1-hour 1 kHz Imu bag ({info['messages']} messages, "
             f"{info['bytes']/1e6:.0f} MB), median of {info['repeats']} fresh processes: eots info "
             f"{info['eots_info_s']*1e3:.1f} ms, rosbags' AnyReader {info['rosbags_s']*1e3:.0f} ms "
             f"({info['speedup_vs_rosbags']:.1f}x); eots info --verify "
             f"{info['eots_info_verify_s']*1e3:.0f} ms"
-            f"{'' if info['same_counts'] else '  COUNTS DIFFER'}")
+            f"{'' if info['same_counts'] else '  COUNTS DIFFER'}\n"
+            f"Standardize of that bag, median of {info['repeats']} fresh processes: eots "
+            f"standardize {st['eots_standardize_s']:.2f} s (peak {mib(st['eots_peak_mib'])}), "
+            f"rosbags + scipy (benches/standardize_peer.py) {st['rosbags_scipy_s']:.1f} s (peak "
+            f"{mib(st['rosbags_scipy_peak_mib'])}): {st['speedup_vs_rosbags_scipy']:.0f}x; band "
+            f"amplitudes equal within {st['max_relative_difference_of_band_amplitudes']:.0e}")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,11 @@
 """Our MCAP output must decode in the Python ROS tooling (mcap-ros2-support, rosbags)."""
 import json
+import os
+import pathlib
+import subprocess
 
 import numpy as np
+import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
@@ -64,3 +68,50 @@ def test_mcap_decodes_with_rosbags_and_matches_csv_output(eots_bin, tmp_path):
     assert np.array_equal(got[:, 0].astype(np.int64), ref[:, 0].astype(np.int64))
     # The CSV prints shortest round-trip decimals: the same doubles.
     assert np.array_equal(got[:, 1:], ref[:, 1:4])
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("isolated_netns")
+def test_lockstep_disturbance_batches_decode_with_mcap_ros2_and_rosbags(eots_bin, tmp_path,
+                                                                          ros_domain_id):
+    """The default launch's bag holds the drone's rate a control period per
+    eots_msgs/msg/ImuBatch: both Python decoders read it from the schema in the bag alone, agree
+    on every field of every sample, and find the stream whole (10 samples per batch, stamps
+    100 us apart from 0, unit attitude quaternions)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    r = subprocess.run([str(eots_bin), "launch", "--duration", "2", "--out-dir",
+                        str(tmp_path / "runs"), "--json"], env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    bag = pathlib.Path(json.loads(r.stdout)["bag"])
+    topic = "/disturbance/imu_batch"
+
+    def fields(imu):
+        s = imu.header.stamp
+        o, w = imu.orientation, imu.angular_velocity
+        return (s.sec * 10**9 + s.nanosec, imu.header.frame_id, o.x, o.y, o.z, o.w,
+                w.x, w.y, w.z)
+
+    with open(bag, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
+                   for c in reader.get_summary().channels.values()}
+        assert schemas[topic] == "eots_msgs/msg/ImuBatch", schemas
+        by_mcap = [[fields(s) for s in ros.samples]
+                   for _, _, _, ros in reader.iter_decoded_messages(topics=[topic])]
+    with AnyReader([bag]) as reader:
+        (conn,) = [c for c in reader.connections if c.topic == topic]
+        by_rosbags = [[fields(s) for s in reader.deserialize(raw, c.msgtype).samples]
+                      for c, _, raw in reader.messages(connections=[conn])]
+    assert by_mcap == by_rosbags, "the two decoders disagree"
+    assert len(by_mcap) >= 2001 // 10, len(by_mcap)
+    assert all(len(b) == 10 for b in by_mcap[:-1]), {len(b) for b in by_mcap}
+    samples = [s for b in by_mcap for s in b]
+    assert [s[0] for s in samples] == [100_000 * n for n in range(len(samples))]
+    assert all(s[1] == "base_link" for s in samples)
+    norms = np.array([np.linalg.norm(s[2:6]) for s in samples])
+    assert np.all(np.abs(norms - 1.0) < 1e-12)
+    rates = np.array([s[6:9] for s in samples])
+    assert np.all(np.std(rates, axis=0) > 0), "the drone's rate moves on every axis"
+    print(f"\n{len(by_mcap)} batches, {len(samples)} samples: mcap-ros2 and rosbags agree")
