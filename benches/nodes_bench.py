@@ -49,7 +49,8 @@ def run_case(tmp, name, lockstep, seconds, controller, env):
     stats = tmp / f"{name}.json"
     sim = ["--ros-args", "-p", f"use_sim_time:={'true' if lockstep else 'false'}"]
     if controller == "rclpy":
-        ctl = [sys.executable, ROOT / "benches" / "rclpy_controller.py"]
+        ctl = [sys.executable, ROOT / "benches" / "rclpy_controller.py",
+               *(["--lockstep"] if lockstep else [])]
     else:
         ctl = [REL / "stabilization_controller", *sim]
     procs = [start(ctl, tmp / f"{name}.controller.log", env),

@@ -210,6 +210,13 @@ def main():
     lfilter_s, _ = median_time(lfilter_two_axes, a.repeats)
     sim["scipy_lfilter_linear_two_axes_s"] = lfilter_s
     sim["eots_loop_vs_lfilter"] = lfilter_s / sim["loop_s"]
+    # What a user waits for at the command line, fresh processes: the whole run of 600 s
+    # (config, synthesis, both axes, summary), and the tuning of both axes.
+    paper = ROOT / "launch_configs" / "paper.yaml"
+    sim["eots_simulate_600_s"], _ = median_of(
+        [REL / "eots", "simulate", "--config", paper, "--duration", "600", "--json"], a.repeats)
+    sim["eots_tune_s"], _ = median_of([REL / "eots", "tune", "--config", paper, "--json"],
+                                      a.repeats)
 
     result = {
         "scipy_version": scipy.__version__, "numpy_version": np.__version__,
@@ -241,6 +248,8 @@ def main():
           f"the linear response alone: {lsim_s*1e3:.0f} ms ({sim['eots_loop_vs_lsim']:.1f}x our loop), "
           f"scipy.signal.lfilter of it Tustin-discretized: {lfilter_s*1e3:.0f} ms "
           f"({sim['eots_loop_vs_lfilter']:.2f}x our nonlinear loop)")
+    print(f"Commands, median of {a.repeats} fresh processes: eots simulate --duration 600 "
+          f"{sim['eots_simulate_600_s']:.2f} s, eots tune {sim['eots_tune_s']:.2f} s (paper.yaml)")
     print(f"MCAP Imu decoding: {decode['messages']} messages in {decode['seconds']*1e3:.1f} ms "
           f"= {decode['messages_per_s']/1e6:.2f} M messages/s")
     print(print_bag_info(info))

@@ -2,7 +2,8 @@
 
 Same loop as nodes/src/bin/stabilization_controller/main.rs (PI(LPF) LEAD by Tustin, saturation,
 conditional-integration anti-windup; gains of launch_configs/paper.yaml), same topics and QoS:
-one effort command per gyro sample. Runs until SIGINT.
+one effort command per gyro sample. Runs until SIGINT. `--lockstep`: the loop streams' QoS of
+lockstep (transient local); without it, real time's (volatile), as the suite's nodes offer.
 """
 import math
 import signal
@@ -50,9 +51,10 @@ class Axis:
 def main():
     rclpy.init()
     node = rclpy.create_node("stabilization_controller")
+    durability = (DurabilityPolicy.TRANSIENT_LOCAL if "--lockstep" in sys.argv
+                  else DurabilityPolicy.VOLATILE)
     loop_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                          reliability=ReliabilityPolicy.RELIABLE, durability=durability)
     pub = node.create_publisher(Float64MultiArray, "/gimbal/effort_command", loop_qos)
     axes = [Axis(*GAINS["pan"]), Axis(*GAINS["tilt"])]
 

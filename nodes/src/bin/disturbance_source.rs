@@ -20,10 +20,10 @@ use eots_core::gimbal_config::GimbalConfig;
 use eots_core::kinematics::AttitudeIntegrator;
 use eots_core::series::RateSeries;
 use eots_core::synth::{SineStream, SynthMethod, synthesize};
-use eots_msgs::eots_msgs::ImuBatch;
 use eots_msgs::px4_msgs::{VehicleAngularVelocity, VehicleAttitude};
 use eots_msgs::rosgraph_msgs::Clock;
 use eots_msgs::sensor_msgs::Imu;
+use eots_nodes::base_stream::BaseStreamOut;
 use eots_nodes::config;
 use eots_nodes::contract::{axes, topics};
 use eots_nodes::input_guard::{self, StampGuard, Verdict};
@@ -157,110 +157,22 @@ fn run() -> Result<(), NodeError> {
     if mode == "synth" {
         return synth(&mut node);
     }
-    let out = imu_publisher(&mut node)?;
+    let mut out = BaseStreamOut::advertise(&mut node, 0)?;
     match mode.as_str() {
-        "replay" => replay(&mut node, &out),
-        _ => relay(&mut node, &out),
+        "replay" => replay(&mut node, &mut out),
+        _ => relay(&mut node, &mut out),
     }
 }
 
-/// The one-sample-per-message output, `disturbance/imu`.
-fn imu_publisher(node: &mut RosNode) -> Result<Publisher<Imu>, NodeError> {
-    let qos = topics::offered_qos(topics::BASE_IMU, node.use_sim_time());
-    node.publisher::<Imu>(topics::BASE_IMU, qos)
-}
-
-/// Where synthesized samples go: each its own `Imu`, or gathered into `ImuBatch`es of `size`.
-enum SampleOut {
-    Single(Publisher<Imu>),
-    Batched {
-        publisher: Publisher<ImuBatch>,
-        size: usize,
-        pending: Vec<Imu>,
-    },
-}
-
-impl SampleOut {
-    /// The output `batch_samples` asks for (`-1`: one control period of `cfg` per batch on sim
-    /// time, single samples on the wall clock).
-    fn new(node: &mut RosNode, cfg: &GimbalConfig) -> Result<Self, NodeError> {
-        let size = match node.param_i64("batch_samples") {
-            -1 if node.use_sim_time() => {
-                (cfg.plant_rate_hz / cfg.loop_rate_hz).round().max(1.0) as usize
-            }
-            n if n > 0 => n as usize,
-            _ => 0,
-        };
-        if size == 0 {
-            return Ok(SampleOut::Single(imu_publisher(node)?));
+/// Samples per message `batch_samples` asks for (`-1`: one control period of `cfg` on sim time,
+/// one on the wall clock; 0: one, as a `sensor_msgs/Imu`).
+fn batch_size(node: &RosNode, cfg: &GimbalConfig) -> usize {
+    match node.param_i64("batch_samples") {
+        -1 if node.use_sim_time() => {
+            (cfg.plant_rate_hz / cfg.loop_rate_hz).round().max(1.0) as usize
         }
-        let qos = topics::offered_qos(topics::BASE_IMU_BATCH, node.use_sim_time());
-        Ok(SampleOut::Batched {
-            publisher: node.publisher::<ImuBatch>(topics::BASE_IMU_BATCH, qos)?,
-            size,
-            pending: Vec::with_capacity(size),
-        })
-    }
-
-    /// Samples per message.
-    fn size(&self) -> usize {
-        match self {
-            SampleOut::Single(_) => 1,
-            SampleOut::Batched { size, .. } => *size,
-        }
-    }
-
-    /// A batch is begun and not yet sent.
-    fn holds_samples(&self) -> bool {
-        matches!(self, SampleOut::Batched { pending, .. } if !pending.is_empty())
-    }
-
-    fn topic(&self) -> &'static str {
-        match self {
-            SampleOut::Single(_) => topics::BASE_IMU,
-            SampleOut::Batched { .. } => topics::BASE_IMU_BATCH,
-        }
-    }
-
-    /// Sends `imu`, or holds it until its batch is full.
-    fn push(&mut self, imu: Imu) -> Result<(), String> {
-        match self {
-            SampleOut::Single(p) => p.publish(imu).map_err(|e| format!("{e:?}")),
-            SampleOut::Batched { size, pending, .. } => {
-                pending.push(imu);
-                if pending.len() < *size {
-                    return Ok(());
-                }
-                self.flush()
-            }
-        }
-    }
-
-    /// Sends what a batch holds so far (the end of the stream).
-    fn flush(&mut self) -> Result<(), String> {
-        match self {
-            SampleOut::Batched {
-                publisher,
-                pending,
-                size,
-            } if !pending.is_empty() => {
-                let samples = std::mem::replace(pending, Vec::with_capacity(*size));
-                publisher
-                    .publish(ImuBatch { samples })
-                    .map_err(|e| format!("{e:?}"))
-            }
-            _ => Ok(()),
-        }
-    }
-
-    /// Waits for a matched reader of the output (see [`wait_for_readers`]).
-    fn wait_for_readers(&self, node: &RosNode, doing: &str) {
-        match self {
-            SampleOut::Single(p) => wait_for_readers(node, p, self.topic(), doing),
-            SampleOut::Batched { publisher, .. } => {
-                wait_for_readers(node, publisher, self.topic(), doing)
-            }
-        }
+        n if n > 0 => n as usize,
+        _ => 0,
     }
 }
 
@@ -293,7 +205,7 @@ impl Generator {
 fn synth(node: &mut RosNode) -> Result<(), NodeError> {
     let loaded = config::load(&node.param_string("config_file")).map_err(NodeError)?;
     let cfg = &loaded.config;
-    let mut out = SampleOut::new(node, cfg)?;
+    let mut out = BaseStreamOut::advertise(node, batch_size(node, cfg))?;
     let rate_hz = match node.param_f64("rate_hz") {
         r if r > 0.0 => r,
         _ => cfg.plant_rate_hz,
@@ -341,7 +253,7 @@ fn synth(node: &mut RosNode) -> Result<(), NodeError> {
         loaded.name,
         cfg.disturbance.method.name(),
         node.resolve(out.topic()),
-        match out.size() {
+        match out.samples_per_message() {
             1 => String::new(),
             n => format!(", {n} samples per message"),
         },
@@ -360,7 +272,7 @@ fn synth(node: &mut RosNode) -> Result<(), NodeError> {
         // Every reader must take the stream from its first sample: the plant's base and the
         // controller's INS each integrate the drone's angle from there (a volatile stream
         // gives a late reader only what comes after it matched).
-        out.wait_for_readers(node, "synthesizing");
+        wait_for_readers(node, &out, "synthesizing");
     }
     // In real time each sample is published `lookahead_s` before its stamp, the first too.
     let start_wall = wall_ns() + lookahead_ns;
@@ -417,17 +329,12 @@ fn synth(node: &mut RosNode) -> Result<(), NodeError> {
 /// the reader, the reader may not have matched the writer yet (samples it does not take before
 /// this process ends are lost with the writer's history), and the other readers started with it
 /// match meanwhile.
-fn wait_for_readers<M: serde::Serialize>(
-    node: &RosNode,
-    out: &Publisher<M>,
-    topic: &str,
-    doing: &str,
-) {
+fn wait_for_readers(node: &RosNode, out: &BaseStreamOut, doing: &str) {
     let wait = Duration::from_secs_f64(node.param_f64("wait_for_reader_s").max(0.0));
-    if !node.wait_for_subscriber(out, wait) && node.running() {
+    if !out.wait_for_subscriber(node, wait) && node.running() {
         node.warn(&format!(
             "no reader of {} after {wait:?}: {doing} anyway",
-            node.resolve(topic)
+            node.resolve(out.topic())
         ));
     }
     std::thread::sleep(Duration::from_secs_f64(
@@ -445,7 +352,7 @@ fn linger(node: &RosNode) {
     }
 }
 
-fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
+fn replay(node: &mut RosNode, out: &mut BaseStreamOut) -> Result<(), NodeError> {
     let path = node.param_string("bag");
     if path.is_empty() {
         return Err(NodeError(
@@ -483,7 +390,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
     };
     let looping = node.param_bool("loop");
     let recorded = node.param_string("stamps") == "recorded";
-    wait_for_readers(node, out, topics::BASE_IMU, "replaying");
+    wait_for_readers(node, out, "replaying");
     node.info(&format!(
         "replaying {} ({}) from {}, {} samples, x{factor}{}",
         path,
@@ -546,7 +453,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
                 }
                 None => Imu::angular_rate_only(header(stamp, &frame), [r[0][i], r[1][i], r[2][i]]),
             };
-            let _ = out.publish(msg);
+            let _ = out.push(msg);
             if let Some(c) = &clock_pub {
                 let _ = c.publish(Clock {
                     clock: eots_msgs::builtin_interfaces::Time::from_nanos(series.t_ns[i])
@@ -581,7 +488,7 @@ fn replay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
 /// A relayed PX4 attitude older than this is not given with the rates (orientation unknown).
 const ATTITUDE_STALE: Duration = Duration::from_millis(500);
 
-fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
+fn relay(node: &mut RosNode, out: &mut BaseStreamOut) -> Result<(), NodeError> {
     let topic = node.param_string("input_topic");
     let frame = node.param_string("frame_id");
     let px4 = node.param_string("input_type") == "px4";
@@ -624,7 +531,7 @@ fn relay(node: &mut RosNode, out: &Publisher<Imu>) -> Result<(), NodeError> {
             Some(q) => Imu::attitude_and_rate(header(stamp, &frame), q, xyz),
             None => Imu::angular_rate_only(header(stamp, &frame), xyz),
         };
-        let _ = out.publish(msg);
+        let _ = out.push(msg);
         *relayed += 1;
         true
     };
