@@ -222,6 +222,80 @@ fn lockstep_with_isolator_pointing_loop_tracker_and_feedforward_equals_the_simul
     }
 }
 
+/// Issue 15's lockstep wire changes leave the run the simulation: with `/clock` every period
+/// and an Imu per disturbance sample (the wire before), and with `/clock` every 50 ms and a
+/// source only 5 ms ahead of it (the plant must tell the time whenever it waits for the
+/// disturbance, or the run stalls), the LOS equals `eots simulate`'s to the last bit.
+#[test]
+fn lockstep_equals_the_simulation_whatever_the_clock_cadence_and_the_disturbance_framing() {
+    let name =
+        "lockstep_equals_the_simulation_whatever_the_clock_cadence_and_the_disturbance_framing";
+    if !dds_allowed(name) {
+        return;
+    }
+    node_bins_built();
+    let dir = scratch_dir("launch_lockstep_wire");
+    let root = eots_testkit::workspace_root().join("launch_configs");
+    let launch_text = std::fs::read_to_string(root.join("paper_launch.yaml")).unwrap();
+    let sim = json(&["simulate", "--duration", "6", "--json"]);
+    for (case, plant, source, domain) in [
+        (
+            "clock every period, an Imu per sample",
+            "0.0",
+            "batch_samples: 0",
+            "95",
+        ),
+        (
+            "clock every 50 ms, source 5 ms ahead",
+            "0.05",
+            "lookahead_s: 0.005",
+            "96",
+        ),
+    ] {
+        let text = launch_text
+            .replace(
+                "gimbal_config: paper.yaml",
+                &format!("gimbal_config: {}", root.join("paper.yaml").display()),
+            )
+            .replace(
+                "  - executable: gimbal_plant\n    restart: never\n",
+                &format!(
+                    "  - executable: gimbal_plant\n    restart: never\n    parameters:\n      clock_period_s: {plant}\n"
+                ),
+            )
+            .replace(
+                "      mode: synth\n",
+                &format!("      mode: synth\n      {source}\n"),
+            );
+        assert!(
+            text.contains("clock_period_s") && text.contains(source),
+            "{case}"
+        );
+        let launch = dir.join(format!("launch_{domain}.yaml"));
+        std::fs::write(&launch, text).unwrap();
+        let run = json_env(
+            &[
+                "launch".as_ref(),
+                launch.as_os_str(),
+                "--duration".as_ref(),
+                "6".as_ref(),
+                "--out-dir".as_ref(),
+                dir.join(format!("runs_{domain}")).as_os_str(),
+                "--json".as_ref(),
+            ],
+            &[("ROS_DOMAIN_ID", domain)],
+        );
+        assert_eq!(run["outcome"], "completed", "{case}: {run}");
+        for axis in ["pan", "tilt"] {
+            for key in ["los_rms_urad", "los_peak_urad", "los_mean_urad"] {
+                let a = run["summary"]["axes"][axis][key].as_f64().unwrap();
+                let b = sim["axes"][axis][key].as_f64().unwrap();
+                assert_eq!(a, b, "{case}: {axis} {key}: DDS {a} vs in-process {b}");
+            }
+        }
+    }
+}
+
 /// The lockstep `bag` holds `periods` messages on each gimbal topic, each byte for byte the one
 /// `simulate --out` wrote to `sim_bag`.
 fn assert_gimbal_topics_equal(bag: &std::path::Path, sim_bag: &std::path::Path, periods: usize) {
