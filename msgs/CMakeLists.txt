@@ -8,7 +8,8 @@ project(eots_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
-find_package(sensor_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/IdentificationSample.msg"
@@ -16,7 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/LosError.msg"
   "msg/LosStatistics.msg"
   "msg/PsdFrame.msg"
-  DEPENDENCIES std_msgs sensor_msgs
+  DEPENDENCIES builtin_interfaces geometry_msgs std_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -16,7 +16,8 @@
   <build_depend>rosidl_default_generators</build_depend>
 
   <depend>std_msgs</depend>
-  <depend>sensor_msgs</depend>
+  <depend>builtin_interfaces</depend>
+  <depend>geometry_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

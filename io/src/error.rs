@@ -142,6 +142,10 @@ pub enum ReadErrorKind {
         #[source]
         error: eots_msgs::CdrError,
     },
+    #[error(
+        "sample {index} on '{topic}': an eots_msgs/msg/ImuBatch whose stamp, angular_velocity and orientation arrays differ in length"
+    )]
+    BadBatch { topic: String, index: u64 },
     #[error("message {index} on '{topic}' is not a valid sensor_msgs/msg/Imu ({error})")]
     Decode {
         topic: String,

@@ -122,16 +122,21 @@ impl ImuSamples {
         if !topic.is_imu_batch() {
             return self.push_imu(log_time_ns, data);
         }
+        let index = self.len() as u64;
         let batch: ImuBatch = decode_cdr(data).map_err(|error| ReadErrorKind::DecodeAs {
             topic: self.topic.clone(),
             type_name: ImuBatch::TYPE_NAME.into(),
-            index: self.len() as u64,
+            index,
             error,
+        })?;
+        let samples = batch.samples().ok_or_else(|| ReadErrorKind::BadBatch {
+            topic: self.topic.clone(),
+            index,
         })?;
         // One receive time for the batch: each sample's is that one moved by the sample's
         // place in the batch (its stamp less the first's), so log times stay apart and in order.
-        let first_ns = batch.samples.first().map(|s| s.header.stamp.to_nanos());
-        for imu in &batch.samples {
+        let first_ns = samples.first().map(|s| s.header.stamp.to_nanos());
+        for imu in &samples {
             let offset_ns = imu.header.stamp.to_nanos() - first_ns.unwrap_or(0);
             let v = &imu.angular_velocity;
             self.add(imu.header.stamp, log_time_ns + offset_ns, [v.x, v.y, v.z]);

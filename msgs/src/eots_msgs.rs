@@ -6,6 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::builtin_interfaces::Time;
+use crate::geometry_msgs::{Quaternion, Vector3};
 use crate::sensor_msgs::Imu;
 use crate::std_msgs::Header;
 
@@ -33,12 +35,17 @@ impl IdentificationSample {
         "RIHS01_b558fd7acba218dda24420404fdd4c498d6b76f4624aac0719deaa59a60f5864";
 }
 
-/// `eots_msgs/msg/ImuBatch`: consecutive samples of one IMU stream in one message, each a whole
-/// `sensor_msgs/msg/Imu`: the drone's 10 kHz body rate a control period at a time in lockstep.
+/// `eots_msgs/msg/ImuBatch`: consecutive samples of a body's angular rate (and attitude) in one
+/// message: the drone's 10 kHz rate a control period at a time in lockstep. Sample `i` is the
+/// `sensor_msgs/msg/Imu` [`ImuBatch::sample`] gives.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ImuBatch {
-    /// In stamp order; the next batch goes on after the last.
-    pub samples: Vec<Imu>,
+    /// `frame_id` of every sample; `stamp` the first sample's.
+    pub header: Header,
+    pub stamp: Vec<Time>,
+    pub angular_velocity: Vec<Vector3>,
+    /// Each sample's attitude, or empty: unknown.
+    pub orientation: Vec<Quaternion>,
 }
 
 impl ImuBatch {
@@ -46,7 +53,61 @@ impl ImuBatch {
     pub const MSG_DEFINITION: &'static str = include_str!("../msg/ImuBatch.msg");
     /// Computed by `tools/type_hashes.py` (ROS 2's rosidl_generator_type_description).
     pub const TYPE_HASH: &'static str =
-        "RIHS01_1d81f178801b59f0357e232183561621529e7db53f772f80e7b7cb482f7e13ec";
+        "RIHS01_c61960fc54e5a9f91d786449665309e3c474aead077edd6fdee3542ce657935e";
+
+    pub fn len(&self) -> usize {
+        self.stamp.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.stamp.is_empty()
+    }
+
+    /// Whether the samples carry their attitude.
+    pub fn has_orientation(&self) -> bool {
+        !self.orientation.is_empty()
+    }
+
+    /// Sample `i` as the `Imu` it stands for (`None` past the end, or when the arrays
+    /// disagree in length).
+    pub fn sample(&self, i: usize) -> Option<Imu> {
+        let header = Header {
+            stamp: *self.stamp.get(i)?,
+            frame_id: self.header.frame_id.clone(),
+        };
+        let w = self.angular_velocity.get(i)?;
+        let rate = [w.x, w.y, w.z];
+        if !self.has_orientation() {
+            return Some(Imu::angular_rate_only(header, rate));
+        }
+        let q = self.orientation.get(i)?;
+        Some(Imu::attitude_and_rate(header, [q.x, q.y, q.z, q.w], rate))
+    }
+
+    /// Every sample in order, or `None` when the arrays disagree in length.
+    pub fn samples(&self) -> Option<Vec<Imu>> {
+        let n = self.len();
+        let consistent = self.angular_velocity.len() == n
+            && (self.orientation.is_empty() || self.orientation.len() == n);
+        consistent.then(|| (0..n).filter_map(|i| self.sample(i)).collect())
+    }
+
+    /// Appends `imu` if it fits the batch (the same frame, and the attitude given or not as
+    /// the batch's samples have it; the first sample sets both); false otherwise.
+    pub fn push(&mut self, imu: &Imu) -> bool {
+        let known = imu.orientation_covariance[0] != -1.0;
+        if self.is_empty() {
+            self.header = imu.header.clone();
+        } else if imu.header.frame_id != self.header.frame_id || known != self.has_orientation() {
+            return false;
+        }
+        self.stamp.push(imu.header.stamp);
+        self.angular_velocity.push(imu.angular_velocity);
+        if known {
+            self.orientation.push(imu.orientation);
+        }
+        true
+    }
 }
 
 /// `eots_msgs/msg/LosError`: the simulator's true line-of-sight error, the inertial angle of the

@@ -44,7 +44,9 @@ impl BaseStream {
             each(imu)?;
         }
         while let Ok(Some((batch, _))) = self.batch.take() {
-            for imu in batch.samples {
+            // A batch whose arrays disagree in length is no stream: its samples are dropped
+            // (the reader then sees the gap), as a message that does not decode would be.
+            for imu in batch.samples().into_iter().flatten() {
                 each(imu)?;
             }
         }
@@ -58,7 +60,7 @@ pub enum BaseStreamOut {
     Batched {
         publisher: Publisher<ImuBatch>,
         size: usize,
-        pending: Vec<Imu>,
+        pending: ImuBatch,
     },
 }
 
@@ -77,7 +79,7 @@ impl BaseStreamOut {
         Ok(BaseStreamOut::Batched {
             publisher: node.publisher::<ImuBatch>(topics::BASE_IMU_BATCH, qos)?,
             size,
-            pending: Vec::with_capacity(size),
+            pending: ImuBatch::default(),
         })
     }
 
@@ -106,7 +108,11 @@ impl BaseStreamOut {
         match self {
             BaseStreamOut::Single(p) => p.publish(imu).map_err(|e| format!("{e:?}")),
             BaseStreamOut::Batched { size, pending, .. } => {
-                pending.push(imu);
+                if !pending.push(&imu) {
+                    // Another frame, or the attitude now given or no longer: a batch of its own.
+                    self.flush()?;
+                    return self.push(imu);
+                }
                 if pending.len() < *size {
                     return Ok(());
                 }
@@ -119,15 +125,10 @@ impl BaseStreamOut {
     pub fn flush(&mut self) -> Result<(), String> {
         match self {
             BaseStreamOut::Batched {
-                publisher,
-                pending,
-                size,
-            } if !pending.is_empty() => {
-                let samples = std::mem::replace(pending, Vec::with_capacity(*size));
-                publisher
-                    .publish(ImuBatch { samples })
-                    .map_err(|e| format!("{e:?}"))
-            }
+                publisher, pending, ..
+            } if !pending.is_empty() => publisher
+                .publish(std::mem::take(pending))
+                .map_err(|e| format!("{e:?}")),
             _ => Ok(()),
         }
     }

@@ -77,7 +77,8 @@ def test_lockstep_disturbance_batches_decode_with_mcap_ros2_and_rosbags(eots_bin
     """The default launch's bag holds the drone's rate a control period per
     eots_msgs/msg/ImuBatch: both Python decoders read it from the schema in the bag alone, agree
     on every field of every sample, and find the stream whole (10 samples per batch, stamps
-    100 us apart from 0, unit attitude quaternions)."""
+    100 us apart from 0, unit attitude quaternions); a batch is one datagram's worth (under
+    1400 bytes: DDS need not fragment it on an Ethernet link)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     r = subprocess.run([str(eots_bin), "launch", "--duration", "2", "--out-dir",
@@ -87,22 +88,26 @@ def test_lockstep_disturbance_batches_decode_with_mcap_ros2_and_rosbags(eots_bin
     bag = pathlib.Path(json.loads(r.stdout)["bag"])
     topic = "/disturbance/imu_batch"
 
-    def fields(imu):
-        s = imu.header.stamp
-        o, w = imu.orientation, imu.angular_velocity
-        return (s.sec * 10**9 + s.nanosec, imu.header.frame_id, o.x, o.y, o.z, o.w,
-                w.x, w.y, w.z)
+    def samples(batch):
+        """(stamp ns, frame, qx, qy, qz, qw, wx, wy, wz) of each sample of a batch."""
+        n = len(batch.stamp)
+        assert len(batch.angular_velocity) == n and len(batch.orientation) == n
+        return [(s.sec * 10**9 + s.nanosec, batch.header.frame_id, o.x, o.y, o.z, o.w,
+                 w.x, w.y, w.z)
+                for s, o, w in zip(batch.stamp, batch.orientation, batch.angular_velocity)]
 
     with open(bag, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         schemas = {c.topic: reader.get_summary().schemas[c.schema_id].name
                    for c in reader.get_summary().channels.values()}
         assert schemas[topic] == "eots_msgs/msg/ImuBatch", schemas
-        by_mcap = [[fields(s) for s in ros.samples]
-                   for _, _, _, ros in reader.iter_decoded_messages(topics=[topic])]
+        decoded = list(reader.iter_decoded_messages(topics=[topic]))
+        by_mcap = [samples(ros) for _, _, _, ros in decoded]
+        largest = max(len(m.data) for _, _, m, _ in decoded)
+        assert largest < 1400, f"a batch of {largest} bytes"
     with AnyReader([bag]) as reader:
         (conn,) = [c for c in reader.connections if c.topic == topic]
-        by_rosbags = [[fields(s) for s in reader.deserialize(raw, c.msgtype).samples]
+        by_rosbags = [samples(reader.deserialize(raw, c.msgtype))
                       for c, _, raw in reader.messages(connections=[conn])]
     assert by_mcap == by_rosbags, "the two decoders disagree"
     assert len(by_mcap) >= 2001 // 10, len(by_mcap)

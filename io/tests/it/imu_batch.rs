@@ -1,7 +1,8 @@
 //! A topic of `eots_msgs/msg/ImuBatch` (the suite's lockstep disturbance, a control period per
 //! message) reads as the IMU stream it carries: every sample in order with its own stamp and
 //! rate, its receive time the batch's moved by the sample's place in it, and, kept, each
-//! sample's message as the `sensor_msgs/msg/Imu` it is (what a replay publishes).
+//! sample's message as the `sensor_msgs/msg/Imu` it stands for (what a replay publishes); a
+//! malformed batch is refused.
 
 use crate::common;
 
@@ -32,12 +33,29 @@ fn an_imu_batch_topic_reads_as_its_samples() {
         .unwrap();
     // 25 samples in batches of 10, 10 and 5, each received 3 ms after its first stamp.
     for first in [0u64, 10, 20] {
-        let samples: Vec<Imu> = (first..(first + 10).min(25)).map(sample).collect();
-        let log_ns = samples[0].header.stamp.to_nanos() + 3_000_000;
-        bag.write(id, log_ns, log_ns, &ImuBatch { samples })
-            .unwrap();
+        let mut batch = ImuBatch::default();
+        for n in first..(first + 10).min(25) {
+            assert!(batch.push(&sample(n)));
+        }
+        let log_ns = batch.stamp[0].to_nanos() + 3_000_000;
+        bag.write(id, log_ns, log_ns, &batch).unwrap();
     }
     bag.finish().unwrap();
+    // A batch whose arrays disagree is refused with its position, not read as a stream.
+    let bad_path = path.with_file_name("bad.mcap");
+    let mut bad = BagWriter::create(&bad_path, BagWriterOptions::default()).unwrap();
+    let bad_id = bad
+        .add_topic::<ImuBatch>("/disturbance/imu_batch", OfferedQos::reliable(1000))
+        .unwrap();
+    let mut batch = ImuBatch::default();
+    assert!(batch.push(&sample(0)) && batch.push(&sample(1)));
+    batch.angular_velocity.pop();
+    bad.write(bad_id, 1, 1, &batch).unwrap();
+    bad.finish().unwrap();
+    let err = read_flight_log(&bad_path, &ReadOptions::default(), &mut |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("arrays differ in length"), "{err}");
 
     let read = |stamp: StampSource| {
         let opts = ReadOptions {

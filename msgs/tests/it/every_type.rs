@@ -132,12 +132,14 @@ impl Sample for Imu {
 
 impl Sample for ImuBatch {
     fn sample() -> Self {
-        let mut second = Imu::sample();
+        let mut first = Imu::attitude_and_rate(header(), [0.0, 0.6, 0.0, 0.8], [0.01, -0.02, 0.3]);
+        first.header.stamp.nanosec = 100;
+        let mut second = first.clone();
         second.header.stamp.nanosec += 100_000;
         second.angular_velocity.z = -0.4;
-        ImuBatch {
-            samples: vec![Imu::sample(), second],
-        }
+        let mut batch = ImuBatch::default();
+        assert!(batch.push(&first) && batch.push(&second));
+        batch
     }
 }
 

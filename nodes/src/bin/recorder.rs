@@ -260,11 +260,7 @@ fn run() -> Result<(), NodeError> {
     let path = node.param_string("path");
     let mut wanted = node.param_strings("topics");
     if wanted.is_empty() {
-        wanted = topics::SUITE
-            .iter()
-            .take(6)
-            .map(|t| t.name.to_string())
-            .collect();
+        wanted = topics::LOOP_TOPICS.map(str::to_string).to_vec();
     }
     let file = Path::new(&path);
     if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {

@@ -124,6 +124,16 @@ pub const SUITE: [SuiteTopic; 12] = [
     },
 ];
 
+/// The loop's own streams: what the recorder records when no topics are given.
+pub const LOOP_TOPICS: [&str; 6] = [
+    BASE_IMU,
+    BASE_IMU_BATCH,
+    GYRO,
+    JOINT_STATES,
+    EFFORT,
+    LOS_ERROR,
+];
+
 /// The suite's topic `name` (as [`SUITE`] spells it), if it is one.
 pub fn suite_topic(name: &str) -> Option<&'static SuiteTopic> {
     SUITE.iter().find(|t| t.name == name)

@@ -135,16 +135,19 @@ fn on_sim_time_the_disturbance_comes_a_period_per_batch_with_the_same_samples() 
     assert!(
         by_period[..by_period.len() - 1]
             .iter()
-            .all(|b| b.samples.len() == 10)
+            .all(|b| b.len() == 10)
     );
     assert_eq!(by_seven.len(), SAMPLES.div_ceil(7));
-    assert_eq!(by_seven.last().unwrap().samples.len(), SAMPLES % 7);
+    assert_eq!(by_seven.last().unwrap().len(), SAMPLES % 7);
     for (what, batched) in [("10 per batch", &by_period), ("7 per batch", &by_seven)] {
-        let flat: Vec<&Imu> = batched.iter().flat_map(|b| &b.samples).collect();
+        let flat: Vec<Imu> = batched
+            .iter()
+            .flat_map(|b| b.samples().expect("arrays of one length"))
+            .collect();
         assert_eq!(flat.len(), SAMPLES, "{what}");
         for (i, (a, b)) in flat.iter().zip(&one_by_one).enumerate() {
             assert_eq!(
-                *a, b,
+                a, b,
                 "{what}: sample {i} differs from the one-per-message stream"
             );
         }
