@@ -38,6 +38,14 @@ impl BaseStream {
         waiter.watch(&mut self.batch)
     }
 
+    /// Hands every sample that has arrived to `each`, in order.
+    pub fn for_each(&self, mut each: impl FnMut(Imu)) {
+        let _ = self.drain(|imu| {
+            each(imu);
+            Ok::<(), std::convert::Infallible>(())
+        });
+    }
+
     /// Hands every sample that has arrived to `each`, in order; stops at its first error.
     pub fn drain<E>(&self, mut each: impl FnMut(Imu) -> Result<(), E>) -> Result<(), E> {
         while let Ok(Some((imu, _))) = self.single.take() {

@@ -108,9 +108,9 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
     let mut catching_up = false;
     let at_rest = node.param_bool("base_at_rest");
     while node.running() && (periods == 0 || k < periods) {
-        let _ = base_sub.drain(|imu| {
+        base_sub.for_each(|imu| {
             if at_rest {
-                return Ok::<(), ()>(());
+                return;
             }
             let v = axes::body_rates(&imu);
             let stamp = imu.header.stamp.to_nanos();
@@ -121,7 +121,6 @@ pub(crate) fn run(p: &mut Plant) -> Result<(), NodeError> {
                 base.push(stamp, v);
                 disturbance_at = Some(Instant::now());
             }
-            Ok(())
         });
         drain_commands(&mut inbox, effort_sub, limits, node);
         commands.heard(inbox.last_at);

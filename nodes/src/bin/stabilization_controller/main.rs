@@ -361,11 +361,10 @@ fn run() -> Result<(), NodeError> {
             }
         }
         for sub in attitude_sub.iter() {
-            let _ = sub.drain(|imu| {
+            sub.for_each(|imu| {
                 if axes::body_rates(&imu).iter().all(|x| x.is_finite()) {
                     inputs.imu(imu);
                 }
-                Ok::<(), ()>(())
             });
         }
         for sub in tracker_sub.iter() {
