@@ -11,6 +11,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use mcap::sans_io::LinearReaderOptions;
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
@@ -68,6 +69,8 @@ pub(crate) struct McapStorage<R> {
     name: PathBuf,
     source: R,
     len: u64,
+    /// The summary section once read (`Some(None)`: the file has no usable one).
+    summary: Option<Option<Arc<mcap::Summary>>>,
 }
 
 impl McapStorage<File> {
@@ -85,6 +88,7 @@ impl<R: Read + Seek> McapStorage<R> {
             name: name.to_path_buf(),
             source,
             len,
+            summary: None,
         }
     }
 
@@ -124,6 +128,20 @@ impl<R: Read + Seek> McapStorage<R> {
         Ok(())
     }
 
+    /// The summary section, read once (the topics, the chunk plan and the listing all start
+    /// from it); `None` when the file has none or it does not read (the streaming pass then
+    /// finds the topics, and reports any corruption precisely).
+    fn summary(&mut self) -> Option<Arc<mcap::Summary>> {
+        if self.summary.is_none() {
+            let read = guarded("MCAP", || self.read_summary())
+                .ok()
+                .and_then(Result::ok)
+                .flatten();
+            self.summary = Some(read.map(Arc::new));
+        }
+        self.summary.clone().flatten()
+    }
+
     fn read_summary(&mut self) -> Result<Option<mcap::Summary>, McapError> {
         let mut reader = SummaryReader::new_with_options(
             SummaryReaderOptions::default()
@@ -147,7 +165,7 @@ impl<R: Read + Seek> McapStorage<R> {
 
 /// How to read a file chunk by chunk: its chunks in file order, and where its data section ends.
 struct ChunkPlan {
-    summary: mcap::Summary,
+    summary: Arc<mcap::Summary>,
     /// (start, end) byte offsets of each chunk record, ascending.
     chunks: Vec<(u64, u64)>,
     /// Where the summary section starts (the data section, DataEnd included, ends there).
@@ -181,33 +199,23 @@ fn chunk_messages(
     wanted: &dyn Fn(u16) -> bool,
     plain: &mut Vec<u8>,
 ) -> Result<ChunkMessages, McapError> {
-    let short = || McapError::UnexpectedEoc;
-    let u64_at = |at: usize| -> Result<u64, McapError> {
-        Ok(u64::from_le_bytes(
-            *record
-                .get(at..at + 8)
-                .and_then(|b| b.first_chunk())
-                .ok_or_else(short)?,
-        ))
-    };
+    // The N bytes at `at`, or a chunk record cut short.
+    fn bytes_at<const N: usize>(record: &[u8], at: usize) -> Result<[u8; N], McapError> {
+        record
+            .get(at..at + N)
+            .and_then(|b| b.first_chunk().copied())
+            .ok_or(McapError::UnexpectedEoc)
+    }
+    let u64_at = |at: usize| bytes_at(record, at).map(u64::from_le_bytes);
+    let u32_at = |at: usize| bytes_at(record, at).map(u32::from_le_bytes);
     // message_start_time, message_end_time, uncompressed_size, uncompressed_crc, compression,
     // compressed_size, then the data.
     let uncompressed_size = u64_at(16)?;
-    let crc = u32::from_le_bytes(
-        *record
-            .get(24..28)
-            .and_then(|b| b.first_chunk())
-            .ok_or_else(short)?,
-    );
-    let name_len = u32::from_le_bytes(
-        *record
-            .get(28..32)
-            .and_then(|b| b.first_chunk())
-            .ok_or_else(short)?,
-    ) as usize;
+    let crc = u32_at(24)?;
+    let name_len = u32_at(28)? as usize;
     let compression = record
         .get(32..32usize.saturating_add(name_len))
-        .ok_or_else(short)?;
+        .ok_or(McapError::UnexpectedEoc)?;
     let compressed_size = u64_at(32 + name_len)?;
     let data = usize::try_from(compressed_size)
         .ok()
@@ -284,7 +292,7 @@ impl<R: Read + Seek> McapStorage<R> {
     /// The chunk plan of a file whose summary indexes all its chunks (its statistics say how
     /// many) and whose data section holds no message outside them; `None` otherwise.
     fn chunk_plan(&mut self) -> Option<ChunkPlan> {
-        let summary = guarded("MCAP", || self.read_summary()).ok()?.ok()??;
+        let summary = self.summary()?;
         let stats = summary.stats.as_ref()?;
         if summary.chunk_indexes.is_empty()
             || stats.chunk_count as usize != summary.chunk_indexes.len()
@@ -486,10 +494,7 @@ impl<R: Read + Seek> StorageReader for McapStorage<R> {
     /// The channels of the summary section, or `None` when the file has no usable summary (the
     /// streaming pass then finds the topics, and reports any corruption precisely).
     fn declared_topics(&mut self) -> Result<Option<Vec<TopicDesc>>, ReadError> {
-        let summary = guarded("MCAP", || self.read_summary())
-            .ok()
-            .and_then(Result::ok);
-        Ok(summary.flatten().map(|summary| {
+        Ok(self.summary().map(|summary| {
             let mut topics: Vec<TopicDesc> =
                 summary.channels.values().map(|c| topic_desc(c)).collect();
             topics.sort_by(|a, b| a.name.cmp(&b.name));
@@ -551,10 +556,7 @@ impl<R: Read + Seek> McapStorage<R> {
     /// From the summary's statistics when they count every channel's messages (and the chunk
     /// indexes lie inside the file); else every message is read.
     fn indexed_listing(&mut self) -> Result<StorageInfo, ReadError> {
-        let summary = guarded("MCAP", || self.read_summary())
-            .ok()
-            .and_then(Result::ok)
-            .flatten();
+        let summary = self.summary();
         let Some((summary, stats)) = summary.and_then(|s| s.stats.clone().map(|st| (s, st))) else {
             return self.listing();
         };
